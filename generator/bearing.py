@@ -1,0 +1,144 @@
+"""Bearing geometry, presets, Hertz constants and kinematic fault frequencies.
+
+Lengths are in mm (as in the paper and the bearing catalogues), masses in kg, angles in degrees;
+the simulation converts to SI where it builds its arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+from .params import ConfigError
+
+STEEL_DENSITY_KG_M3 = 7850.0
+
+
+@dataclass(frozen=True)
+class Bearing:
+    """A deep-groove ball bearing.
+
+    ``outer_diameter_mm`` is the ring's outside diameter D_o: the paper's Eq. (20) uses R_o = D_o/2
+    (Table 2's "this research model" frequencies are reproduced only with that value).  The outer
+    *raceway* radius, which the defect geometry of Eqs. (2)-(18) needs, is ``(d_m + D_r)/2``.
+    """
+
+    name: str
+    n_balls: int
+    ball_diameter_mm: float
+    pitch_diameter_mm: float
+    outer_diameter_mm: float
+    inner_diameter_mm: float
+    contact_angle_deg: float = 0.0
+    ball_mass_kg: float | None = None  # None: solid steel sphere of the ball diameter
+    groove_ratio_outer: float = 0.53  # f_o = outer groove radius / D_r
+
+    def __post_init__(self):
+        if self.ball_mass_kg is None:
+            r = self.ball_diameter_mm * 1e-3 / 2
+            object.__setattr__(self, "ball_mass_kg", STEEL_DENSITY_KG_M3 * 4 / 3 * math.pi * r**3)
+
+    # --- geometry -------------------------------------------------------------------------------
+    @property
+    def gamma(self) -> float:
+        """gamma = D_r cos(alpha) / d_m."""
+        return self.ball_diameter_mm * math.cos(math.radians(self.contact_angle_deg)) / self.pitch_diameter_mm
+
+    @property
+    def outer_raceway_radius_mm(self) -> float:
+        """Radius of the outer raceway bottom, (d_m + D_r)/2."""
+        return (self.pitch_diameter_mm + self.ball_diameter_mm) / 2
+
+    def curvature_sum_outer(self) -> float:
+        """Curvature sum of the ball/outer-race contact in 1/mm.
+
+        Eq. (5) is garbled as printed; this is the standard form (Harris, Rolling Bearing Analysis,
+        Eq. 2.27 with the outer race's curvatures): (1/D_r)(4 - 1/f_o - 2 gamma/(1 + gamma)).
+        For the paper's 6205 with f_o = 0.53 it gives the paper's 0.224.
+        """
+        g = self.gamma
+        return (4 - 1 / self.groove_ratio_outer - 2 * g / (1 + g)) / self.ball_diameter_mm
+
+    def hertz_constant(self, delta_star: float) -> float:
+        """K_p = 2.15e5 sum_rho^-1/2 delta*^-3/2 in N/mm^1.5 (Section 4)."""
+        return 2.15e5 * self.curvature_sum_outer() ** -0.5 * delta_star**-1.5
+
+    def hertz_deformation_mm(self, load_n: float, delta_star: float) -> float:
+        """Eq. (4): delta_o = 2.79e-4 delta* F^(2/3) sum_rho^(1/3), mm for F in N.
+
+        The paper prints 2.79x10^5; Harris's constant for mm and N is 2.79x10^-4.
+        """
+        return 2.79e-4 * delta_star * max(load_n, 0.0) ** (2 / 3) * self.curvature_sum_outer() ** (1 / 3)
+
+    # --- kinematics -----------------------------------------------------------------------------
+    def cage_ratio(self, kinematics: str = "standard") -> float:
+        """omega_c / omega.
+
+        ``standard``: (1 - gamma)/2.  ``paper``: Eq. (20), (1 - R_r/R_o)/2 with R_o = D_o/2.
+        """
+        if kinematics == "standard":
+            return (1 - self.gamma) / 2
+        if kinematics == "paper":
+            return (1 - self.ball_diameter_mm / self.outer_diameter_mm) / 2
+        raise ValueError(f"unknown kinematics {kinematics!r}")
+
+    def fault_frequencies(self, shaft_hz: float, kinematics: str = "standard") -> dict[str, float]:
+        """FTF, BPFO, BPFI and BSF in Hz for a shaft (inner ring) frequency in Hz, outer ring fixed.
+
+        With ``paper`` kinematics the cage frequency comes from Eq. (20) and BPFO/BPFI follow from it
+        (N f_c and N (f_r - f_c)); the ball spin frequency has no paper counterpart and is standard.
+        """
+        ftf = self.cage_ratio(kinematics) * shaft_hz
+        g = self.gamma
+        bsf = self.pitch_diameter_mm / (2 * self.ball_diameter_mm) * (1 - g * g) * shaft_hz
+        return {
+            "ftf_hz": ftf,
+            "bpfo_hz": self.n_balls * ftf,
+            "bpfi_hz": self.n_balls * (shaft_hz - ftf),
+            "bsf_hz": bsf,
+        }
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+PRESETS: dict[str, Bearing] = {
+    # Zhang et al. 2024, Table 1 and Section 4 (ball mass 2 g as printed).
+    "paper-6205": Bearing("paper-6205", n_balls=9, ball_diameter_mm=7.9, pitch_diameter_mm=38.5,
+                          outer_diameter_mm=52.0, inner_diameter_mm=25.0, ball_mass_kg=0.002),
+    # CWRU drive-end bearing, SKF 6205-2RS JEM (CWRU bearing data center).
+    "cwru-6205-2rs": Bearing("cwru-6205-2rs", n_balls=9, ball_diameter_mm=7.94, pitch_diameter_mm=39.04,
+                             outer_diameter_mm=52.0, inner_diameter_mm=25.0),
+    # CWRU fan-end bearing, SKF 6203-2RS JEM.
+    "cwru-6203-2rs": Bearing("cwru-6203-2rs", n_balls=8, ball_diameter_mm=6.746, pitch_diameter_mm=28.5,
+                             outer_diameter_mm=40.0, inner_diameter_mm=17.0),
+}
+
+
+def resolve_bearing(cfg: dict) -> Bearing:
+    """The Bearing for a resolved flat config: the preset with any ``bearing.*`` overrides applied."""
+    base = PRESETS[cfg["bearing.preset"]]
+    overrides = {}
+    for field in ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "outer_diameter_mm",
+                  "contact_angle_deg", "ball_mass_kg"):
+        value = cfg.get(f"bearing.{field}")
+        if value is not None:
+            overrides[field] = value
+    if "ball_diameter_mm" in overrides and "ball_mass_kg" not in overrides:
+        overrides["ball_mass_kg"] = None  # recompute from the new diameter
+    bearing = replace(base, **overrides) if overrides else base
+    if bearing.ball_diameter_mm >= bearing.pitch_diameter_mm:
+        raise ConfigError(
+            f"bearing.ball_diameter_mm: {bearing.ball_diameter_mm:g} mm balls do not fit a "
+            f"{bearing.pitch_diameter_mm:g} mm pitch diameter"
+        )
+    if bearing.outer_diameter_mm <= bearing.pitch_diameter_mm + bearing.ball_diameter_mm:
+        raise ConfigError(
+            f"bearing.outer_diameter_mm: {bearing.outer_diameter_mm:g} mm is inside the outer raceway "
+            f"({bearing.pitch_diameter_mm + bearing.ball_diameter_mm:g} mm)"
+        )
+    # balls must not overlap on the pitch circle
+    if bearing.n_balls * bearing.ball_diameter_mm >= math.pi * bearing.pitch_diameter_mm:
+        raise ConfigError(f"bearing.n_balls: {bearing.n_balls} balls of {bearing.ball_diameter_mm:g} mm "
+                          f"do not fit on a {bearing.pitch_diameter_mm:g} mm pitch circle")
+    return bearing

@@ -1,0 +1,122 @@
+"""TOML configs and ``--set`` overrides, checked against the registry in :mod:`generator.params`.
+
+A config in memory is a *flat* dict ``{"section.name": value}`` holding every registry key (defaults
+filled in), in registry order.  ``nest`` turns it back into the TOML/JSON shape.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from .params import BY_KEY, PARAMS, SECTIONS, ConfigError, lookup
+
+
+def flatten(doc: Mapping[str, Any], *, source: str = "config") -> dict[str, Any]:
+    """{section: {name: v}} (plus top-level scalars) -> {"section.name": v}; unknown keys are errors."""
+    flat: dict[str, Any] = {}
+    for name, value in doc.items():
+        if isinstance(value, Mapping):
+            if name not in SECTIONS:
+                lookup(name)  # raises "unknown key" with a suggestion for a misspelt section
+            for sub, subvalue in value.items():
+                key = f"{name}.{sub}"
+                if isinstance(subvalue, Mapping):
+                    raise ConfigError(f"{key}: unexpected table in {source}")
+                lookup(key)
+                flat[key] = subvalue
+        else:
+            if name in SECTIONS:
+                raise ConfigError(f"{name}: expected a [{name}] table in {source}, got {value!r}")
+            lookup(name)
+            flat[name] = value
+    return flat
+
+
+def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """{"section.name": v} -> {section: {name: v}}; None values are dropped (TOML has no null)."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        if "." in key:
+            section, name = key.split(".", 1)
+            out.setdefault(section, {})[name] = value
+        else:
+            out[key] = value
+    return out
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``SECTION.KEY=VALUE`` -> (key, value); VALUE is read as a TOML value, else as a bare string."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected SECTION.KEY=VALUE")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    lookup(key)
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def resolve(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Every registry key with defaults filled in and each value type- and range-checked.
+
+    Cross-key rules that need no physics are checked here too; the ones that need the bearing or
+    the static solution (defect larger than the ball, step size too large) live in
+    :func:`generator.simulate.prepare`.
+    """
+    for key in flat:
+        lookup(key)
+    cfg = {p.key: p.check(flat.get(p.key, p.default)) for p in PARAMS}
+    ftype, size = cfg["fault.type"], cfg["fault.size_mm"]
+    if ftype == "none" and size != 0:
+        raise ConfigError(f"fault.size_mm = {size:g} mm given for a healthy bearing (fault.type = 'none'); "
+                          "set it to 0")
+    if ftype != "none" and size <= 0:
+        raise ConfigError(f"fault.size_mm must be > 0 for fault.type = {ftype!r}")
+    return cfg
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file, with one-line errors naming the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: invalid TOML ({exc})") from None
+
+
+def load(path: str | Path | None = None, overrides: Iterable[str] = ()) -> dict[str, Any]:
+    """Read a TOML config (or start from defaults), apply ``--set`` overrides and resolve."""
+    flat = flatten(read_toml(path), source=str(path)) if path is not None else {}
+    for text in overrides:
+        key, value = parse_override(text)
+        flat[key] = value
+    return resolve(flat)
+
+
+def to_json(cfg: Mapping[str, Any]) -> str:
+    """Canonical JSON of a resolved config (sorted keys, no whitespace): what ``config_sha256`` hashes."""
+    return json.dumps(nest(cfg), sort_keys=True, separators=(",", ":"))
+
+
+def sha256(cfg: Mapping[str, Any]) -> str:
+    return hashlib.sha256(to_json(cfg).encode()).hexdigest()
+
+
+def from_json(text: str) -> dict[str, Any]:
+    """Inverse of :func:`to_json` (for reading a config back from a file's attrs)."""
+    return resolve(flatten(json.loads(text)))
+
+
+__all__ = ["ConfigError", "load", "resolve", "flatten", "nest", "parse_override", "to_json", "sha256",
+           "from_json", "read_toml", "BY_KEY"]

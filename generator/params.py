@@ -1,0 +1,183 @@
+"""The one registry of configuration keys.
+
+Every key a config may hold is defined here once: section, name, type, default, unit, valid range and
+help text.  The TOML loader, the ``--set`` overrides, the error messages, the HDF5 ``params/`` columns
+and the generated docs (``faultgen keys``) all read this table, so they cannot disagree.
+
+A default of ``None`` means "not set": for bearing keys it means "take the preset's value", for
+``signal.snr_db`` it means "no noise".
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+FAULT_TYPES = ("none", "outer_race")
+"""Values of ``fault.type`` the model supports."""
+
+CLASSES = ("normal", "outer_race", "inner_race", "ball")
+"""Class names of the ``label`` dataset; ``fault.type = "none"`` is class ``normal``."""
+
+PRESET_NAMES = ("paper-6205", "cwru-6205-2rs", "cwru-6203-2rs")
+
+
+class ConfigError(ValueError):
+    """A bad configuration value; the message is one line naming the offending key."""
+
+
+@dataclass(frozen=True)
+class Param:
+    section: str
+    name: str
+    kind: str  # "float", "int", "bool", "str"
+    default: Any
+    unit: str
+    help: str
+    column: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False  # True: value must be > low (not >=)
+    choices: tuple[str, ...] | None = None
+    optional: bool = False  # None is a valid value
+
+    @property
+    def key(self) -> str:
+        return f"{self.section}.{self.name}" if self.section else self.name
+
+    def range_text(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        return " and ".join(parts) if parts else "any"
+
+    def check(self, value: Any) -> Any:
+        """Return ``value`` coerced to this key's type, or raise ConfigError naming the key."""
+        if value is None:
+            if self.optional:
+                return None
+            raise ConfigError(f"{self.key}: a value is required")
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{self.key}: expected true or false, got {value!r}")
+            return value
+        if self.kind == "str":
+            if not isinstance(value, str):
+                raise ConfigError(f"{self.key}: expected a string, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ConfigError(f"{self.key}: {value!r} is not {self.range_text()}")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{self.key}: expected a number, got {value!r}")
+        if self.kind == "int":
+            if isinstance(value, float) and not value.is_integer():
+                raise ConfigError(f"{self.key}: expected an integer, got {value!r}")
+            value = int(value)
+        else:
+            value = float(value)
+            if not math.isfinite(value):
+                raise ConfigError(f"{self.key}: expected a finite number, got {value!r}")
+        bad_low = self.low is not None and (value <= self.low if self.low_open else value < self.low)
+        bad_high = self.high is not None and value > self.high
+        if bad_low or bad_high:
+            unit = f" {self.unit}" if self.unit else ""
+            raise ConfigError(f"{self.key} = {value!r}{unit} is out of range (must be {self.range_text()})")
+        return value
+
+
+def _p(section, name, kind, default, unit, help, column=None, **kw) -> Param:
+    return Param(section, name, kind, default, unit, help, column or name, **kw)
+
+
+PARAMS: tuple[Param, ...] = (
+    _p("", "seed", "int", 0, "", "root random seed (noise, slip jitter)", low=0, high=2**63 - 1),
+    # bearing: None means "take the preset's value"
+    _p("bearing", "preset", "str", "paper-6205", "", "bearing geometry preset", column="bearing",
+       choices=PRESET_NAMES),
+    _p("bearing", "n_balls", "int", None, "", "number of rolling elements", low=3, high=64, optional=True),
+    _p("bearing", "ball_diameter_mm", "float", None, "mm", "rolling element diameter D_r",
+       low=0, low_open=True, high=200, optional=True),
+    _p("bearing", "pitch_diameter_mm", "float", None, "mm", "pitch circle diameter d_m",
+       low=0, low_open=True, high=2000, optional=True),
+    _p("bearing", "outer_diameter_mm", "float", None, "mm", "outer ring diameter D_o (the paper's R_o = D_o/2)",
+       low=0, low_open=True, high=3000, optional=True),
+    _p("bearing", "contact_angle_deg", "float", None, "deg", "contact angle alpha", low=0, high=45,
+       optional=True),
+    _p("bearing", "ball_mass_kg", "float", None, "kg", "mass of one rolling element m_b",
+       low=0, low_open=True, high=10, optional=True),
+    # operating conditions
+    _p("operating", "speed_rpm", "float", 1750.0, "rpm", "inner ring (shaft) speed n",
+       low=0, low_open=True, high=60000),
+    _p("operating", "radial_load_n", "float", 500.0, "N", "external radial load F_y (along +y, the load zone)",
+       low=0, high=1e6),
+    _p("operating", "lateral_load_n", "float", 0.0, "N", "external lateral load F_x", low=-1e6, high=1e6),
+    # fault
+    _p("fault", "type", "str", "none", "", "fault class", column="fault_type", choices=FAULT_TYPES),
+    _p("fault", "size_mm", "float", 0.0, "mm", "defect width L along the race (0 for a healthy bearing)",
+       column="defect_size_mm", low=0, high=100),
+    _p("fault", "position_deg", "float", 0.0, "deg",
+       "outer-race defect centre, measured from the load-zone centre (+y) in the cage's direction",
+       column="defect_position_deg", low=-360, high=360),
+    # model
+    _p("model", "deformation", "bool", True, "", "include the contact-deformation terms delta_o (Eqs. 4-8, 18)"),
+    _p("model", "kinematics", "str", "paper", "", "cage speed: 'paper' = Eq. 20 with R_o = D_o/2, "
+       "'standard' = omega/2 (1 - D_r cos(alpha)/d_m)", choices=("paper", "standard")),
+    _p("model", "impact_force", "bool", True, "", "apply the impact force F_s of Eqs. 18, 22"),
+    _p("model", "dt_s", "float", 1e-5, "s", "fixed RK4 step", low=0, low_open=True, high=1e-3),
+    _p("model", "mass_kg", "float", 0.6, "kg", "mass m moved by the contacts (inner ring, balls, shaft share)",
+       low=0, low_open=True, high=1e4),
+    _p("model", "damping_ns_per_m", "float", 1500.0, "N s/m", "bearing support damping C_b",
+       low=0, high=1e7),
+    _p("model", "friction_coefficient", "float", 0.1, "", "ball/outer-race friction factor mu (Eq. 26)",
+       low=0, high=1),
+    _p("model", "clearance_um", "float", 6.0, "um", "radial clearance C_r (Eq. 24); 6 um = half the "
+       "middle of ISO 5753 group CN for a 25 mm bore", low=0, high=1000),
+    _p("model", "contact_stiffness", "float", None, "N/mm^1.5", "Hertz constant K_p (Eq. 25); unset: "
+       "2.15e5 sum_rho^-1/2 delta*^-3/2 from the preset", low=0, low_open=True, high=1e12, optional=True),
+    _p("model", "contact_exponent", "float", 1.5, "", "Hertz exponent n (Eq. 25)", low=1, high=2),
+    _p("model", "delta_star", "float", 0.1, "", "dimensionless contact deformation delta* (Eq. 4)",
+       low=0, low_open=True, high=10),
+    _p("model", "gravity", "bool", True, "", "include the weight m g along +y (Eq. 21)"),
+    _p("model", "settle_s", "float", 0.05, "s", "simulated time discarded before the record starts",
+       low=0, high=100),
+    # signal
+    _p("signal", "duration_s", "float", 1.0, "s", "record length", low=0, low_open=True, high=3600),
+    _p("signal", "fs_hz", "float", 12000.0, "Hz", "output sample rate (anti-alias filtered)",
+       low=0, low_open=True, high=1e7),
+    _p("signal", "snr_db", "float", None, "dB", "additive white Gaussian noise; unset: no noise",
+       low=-60, high=200, optional=True),
+)
+
+BY_KEY: dict[str, Param] = {p.key: p for p in PARAMS}
+SECTIONS = tuple(dict.fromkeys(p.section for p in PARAMS if p.section))
+
+assert len({p.column for p in PARAMS}) == len(PARAMS), "registry columns must be unique"
+
+
+def lookup(key: str) -> Param:
+    """The Param for ``key`` ("section.name"), or ConfigError suggesting the nearest key."""
+    try:
+        return BY_KEY[key]
+    except KeyError:
+        close = difflib.get_close_matches(key, BY_KEY, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ConfigError(f"{key}: unknown key{hint}") from None
+
+
+def defaults() -> dict[str, Any]:
+    """A flat {key: default} dict of every registry key."""
+    return {p.key: p.default for p in PARAMS}
+
+
+def markdown_table() -> str:
+    """The registry as a Markdown table (used for the docs)."""
+    rows = ["| key | type | default | unit | range | help |", "| --- | --- | --- | --- | --- | --- |"]
+    for p in PARAMS:
+        rows.append(f"| `{p.key}` | {p.kind} | {p.default!r} | {p.unit} | {p.range_text()} | {p.help} |")
+    return "\n".join(rows)

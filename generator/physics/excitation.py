@@ -1,0 +1,92 @@
+"""The paper's defect excitation: displacement H (Eqs. 1-8), radial velocity (9), impact force (10-18).
+
+All lengths in metres, angles in radians, forces in newtons.  These scalar functions are used to build
+the kernel's constants and by the slow reference model in ``tests/naive.py``; the kernel evaluates the
+same profile inline (``generator.physics.kernel._outer_excitation``) and is tested against them.
+
+Interpretations where the paper is ambiguous (each tested in ``tests/test_excitation.py``):
+
+* theta_i (Eqs. 2-3) is the angle the ball has travelled past the defect's leading edge ("fault origin
+  position").  Eq. (8) covers the descent, 0 <= theta_i <= phi, where phi is the half-angle of Eq. (11);
+  the climb-out against the trailing edge, phi <= theta_i <= 2 phi, is its mirror image, so the ball
+  leaves the pit where it entered it: H(theta) = H_8(min(theta, 2 phi - theta)) for 0 <= theta <= 2 phi.
+* R_o in Eqs. (2)-(18) is, as the paper defines it, the distance from the bearing centre to the outer
+  raceway, (d_m + D_r)/2.  (Eq. 20's R_o is D_o/2, see :meth:`generator.bearing.Bearing.cage_ratio`.)
+* F_y in Eq. (4) is the bearing's radial load, as the paper says (not the heaviest ball load).
+* The impact force F_s (Eq. 18, a constant for a given speed and defect) acts while the ball climbs out
+  against the trailing edge ("the defect's ending position", Section 4), along the line from that edge
+  to the ball's centre, i.e. at the angle eta of Eq. (12) to the ball's radial line.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def defect_half_angle(size_m: float, race_radius_m: float) -> float:
+    """Eq. (11): phi = arcsin(L / 2 R_o), the half-angle the defect subtends at the bearing centre."""
+    return math.asin(min(size_m / (2 * race_radius_m), 1.0))
+
+
+def h1_outer(theta: float, ball_radius_m: float, race_radius_m: float) -> float:
+    """Eq. (3): the drop of the ball centre theta past the leading edge (rigid bodies).
+
+    The square root's argument is clipped at 0 so that a defect wider than the ball stays finite (the
+    config rejects those; the clip only guards the mirror branch numerically).
+    """
+    chord = race_radius_m * math.sin(theta)
+    return (ball_radius_m - math.sqrt(max(ball_radius_m**2 - chord**2, 0.0))
+            - race_radius_m * (1 - math.cos(theta)))
+
+
+def displacement_excitation(theta: float, half_angle: float, ball_radius_m: float, race_radius_m: float,
+                            delta_o_m: float) -> float:
+    """Eqs. (7)-(8) with the mirrored climb-out: H as a function of the angle past the leading edge.
+
+    ``delta_o_m`` = 0 gives the rigid "existing model" (h_2 = 0).  Outside 0 <= theta <= 2 phi, H = 0.
+    """
+    if theta < 0.0 or theta > 2 * half_angle:
+        return 0.0
+    t = min(theta, 2 * half_angle - theta)
+    return h1_outer(t, ball_radius_m, race_radius_m) + delta_o_m / math.cos(t)
+
+
+def radial_velocity(theta: float, ball_radius_m: float, race_radius_m: float, delta_o_m: float,
+                    cage_rad_s: float) -> float:
+    """Eq. (9): v_r = dH/dt during the descent (0 <= theta <= phi), with dtheta/dt = omega_c."""
+    ro, rr = race_radius_m, ball_radius_m
+    return cage_rad_s * (ro**2 * math.sin(2 * theta) / (2 * math.sqrt(rr**2 - ro**2 * math.sin(theta) ** 2))
+                         - ro * math.sin(theta) + delta_o_m * math.sin(theta) / math.cos(theta) ** 2)
+
+
+def impact_angle(size_m: float, ball_radius_m: float, race_radius_m: float, delta_o_m: float) -> float:
+    """Eq. (12): eta, the angle between the impact force and the ball's radial line."""
+    phi = defect_half_angle(size_m, race_radius_m)
+    return math.asin(min((size_m / 2 + delta_o_m * math.sin(phi)) / ball_radius_m, 1.0))
+
+
+def impact_force(ball_mass_kg: float, cage_rad_s: float, size_m: float, ball_radius_m: float,
+                 race_radius_m: float, delta_o_m: float) -> float:
+    """Eq. (18): F_s = m_b w_c^2 R_r R_o / sqrt(R_r^2 - ((d_o + R_o) L / 2 R_o)^2) * [...].
+
+    Eq. (18) is Eq. (15) evaluated at the impact (Eqs. 16-17: sin theta_i = L / 2 R_o) with
+    Delta t = 2 phi / omega_c (Eq. 14) and phi ~ L / 2 R_o (Eq. 11).
+    """
+    ro, rr, half = race_radius_m, ball_radius_m, size_m / 2
+    denom = math.sqrt(max(rr**2 - ((delta_o_m + ro) * half / ro) ** 2, 1e-30))
+    bracket = 0.5 * (math.sqrt((ro**2 - half**2) / (rr**2 - half**2)) - 1) + ro * delta_o_m / (ro**2 - half**2)
+    return ball_mass_kg * cage_rad_s**2 * rr * ro / denom * bracket
+
+
+def impact_force_eq15(ball_mass_kg: float, cage_rad_s: float, size_m: float, ball_radius_m: float,
+                      race_radius_m: float, delta_o_m: float) -> float:
+    """Eq. (15) evaluated at the impact angle of Eq. (16): F_s = m_b v_r / (Delta t cos eta).
+
+    Used to check Eq. (18) (they agree to the small-angle approximation of Eq. 11).
+    """
+    ro, rr = race_radius_m, ball_radius_m
+    theta = math.asin(size_m / (2 * ro))
+    v_r = radial_velocity(theta, rr, ro, delta_o_m, cage_rad_s)
+    dt = 2 * (size_m / (2 * ro)) / cage_rad_s
+    cos_eta = math.sqrt(rr**2 - ((delta_o_m + ro) * size_m / (2 * ro)) ** 2) / rr
+    return ball_mass_kg * v_r / (dt * cos_eta)
