@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from .errors import ConfigError
+
 FAULT_TYPES = ("none", "outer_race")
 """Values of ``fault.type`` the model supports."""
 
@@ -22,10 +24,6 @@ CLASSES = ("normal", "outer_race", "inner_race", "ball")
 """Class names of the ``label`` dataset; ``fault.type = "none"`` is class ``normal``."""
 
 PRESET_NAMES = ("paper-6205", "cwru-6205-2rs", "cwru-6203-2rs")
-
-
-class ConfigError(ValueError):
-    """A bad configuration value; the message is one line naming the offending key."""
 
 
 @dataclass(frozen=True)

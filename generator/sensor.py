@@ -16,9 +16,9 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float, axis: int = -1) -> np.n
     ratio is low-pass filtered at 0.45 fs_out (zero-phase Butterworth) and interpolated with a cubic
     spline at the output instants.
     """
-    if fs_out == fs_in:
-        return np.array(x, copy=True)
     ratio = Fraction(fs_out / fs_in).limit_denominator(1000)
+    if ratio == 1 and abs(fs_out / fs_in - 1) <= 1e-9:
+        return np.array(x, copy=True)
     if abs(float(ratio) - fs_out / fs_in) <= 1e-12 * fs_out / fs_in:
         return sps.resample_poly(x, ratio.numerator, ratio.denominator, axis=axis)
     from scipy.interpolate import CubicSpline

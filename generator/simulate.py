@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from . import config as config_mod
 from .bearing import Bearing, resolve_bearing
-from .params import CLASSES, PARAMS, ConfigError
+from .errors import ConfigError, SimulationError
+from .params import CLASSES, PARAMS
 from .physics import excitation, static
 from .physics.kernel import STATUS_NONFINITE, STATUS_OK, integrate
 from .sensor import add_noise, resample
@@ -28,10 +28,6 @@ DERIVED_UNITS = {
     "shaft_hz": "Hz", "ftf_hz": "Hz", "bpfo_hz": "Hz", "bpfi_hz": "Hz", "bsf_hz": "Hz",
     "delta_o_um": "um", "impact_force_n": "N",
 }
-
-
-class SimulationError(RuntimeError):
-    """The integration went unstable; the message names the parameters to change."""
 
 
 @dataclass
@@ -119,7 +115,7 @@ def prepare(cfg: dict[str, Any]) -> Model:
         raise ConfigError(f"model.dt_s = {dt:g} s is too large to be stable: the contact natural frequency "
                           f"is {omega_n / (2 * math.pi):.0f} Hz, so RK4 needs dt_s <= {RK4_STEP_LIMIT / omega_n:.3g} s")
     fs_sim = 1.0 / dt
-    if cfg["signal.fs_hz"] > fs_sim:
+    if cfg["signal.fs_hz"] > fs_sim * (1 + 1e-9):
         raise ConfigError(f"signal.fs_hz = {cfg['signal.fs_hz']:g} Hz is above the integration rate "
                           f"1/model.dt_s = {fs_sim:g} Hz")
     freqs = bearing.fault_frequencies(shaft / (2 * math.pi), cfg["model.kinematics"])
@@ -195,4 +191,25 @@ def simulate_raw(cfg: dict[str, Any], duration_s: float | None = None) -> tuple[
     return model, run_kernel(model, int(round(dur / model.dt)))
 
 
-__all__ = ["simulate", "prepare", "simulate_raw", "Record", "Model", "SimulationError", "config_mod"]
+
+
+def column_units() -> dict[str, str]:
+    """Unit of every ``params/`` column a record carries."""
+    units = {p.column: p.unit for p in PARAMS}
+    units.update(DERIVED_UNITS)
+    return units
+
+
+def save(path, records: list[Record], config_json: str, config_sha256: str, attrs=None):
+    """Write records (same rate, channels and length) to one HDF5 file of the data contract."""
+    from . import shards
+
+    first = records[0]
+    columns = list(first.params)
+    return shards.write_records(
+        path, np.stack([r.signal for r in records]), [r.label for r in records], CLASSES,
+        first.channels, first.fs_hz, {c: [r.params[c] for r in records] for c in columns},
+        column_units(), config_json, config_sha256, attrs)
+
+
+__all__ = ["simulate", "prepare", "simulate_raw", "save", "Record", "Model", "SimulationError"]

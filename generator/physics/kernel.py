@@ -36,7 +36,7 @@ STATUS_RUNAWAY = 2
 _RESYNC = 1024
 
 
-@njit
+@njit(inline="always")
 def outer_excitation(theta, half_angle, ball_radius, race_radius, delta_o, f_impact):
     """H (Eqs. 7-8, mirrored climb-out) and the impact force magnitude for one ball ``theta`` past an
     outer-race defect's leading edge (0 <= theta < 2 pi).  Returns (H, Fs).  See
@@ -54,7 +54,7 @@ def outer_excitation(theta, half_angle, ball_radius, race_radius, delta_o, f_imp
     return h, fs
 
 
-@njit
+@njit(inline="always")
 def _ball_geometry(sin0, cos0, rot_sin, rot_cos, mu, cage_angle, defect_lead, half_angle,
                    ball_radius, race_radius, delta_o, f_impact, cos_eta, sin_eta, has_defect,
                    s, c, gx, gy, h):
@@ -86,7 +86,7 @@ def _ball_geometry(sin0, cos0, rot_sin, rot_cos, mu, cage_angle, defect_lead, ha
     return fsx, fsy
 
 
-@njit
+@njit(inline="always")
 def _accel(x, y, vx, vy, s, c, gx, gy, h, n, k_hertz, exponent, clearance, inv_m, damping, fx, fy,
            fsx, fsy):
     sum_x = fsx

@@ -1,0 +1,63 @@
+"""Signal analysis used by plots, tests and the CLI: envelope spectrum, peaks, condition indicators."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal as sps
+
+
+def envelope_spectrum(x: np.ndarray, fs: float, band: tuple[float, float] | None = None,
+                      pad: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitude spectrum of the Hilbert envelope of ``x`` (optionally band-passed first).
+
+    ``pad`` zero-pads the FFT (finer frequency grid for peak reading; resolution is still 1/T).
+    Returns (frequencies in Hz, amplitudes in the signal's unit).
+    """
+    x = np.asarray(x, dtype=float)
+    x = x - x.mean()
+    if band is not None:
+        sos = sps.butter(4, band, btype="bandpass", fs=fs, output="sos")
+        x = sps.sosfiltfilt(sos, x)
+    env = np.abs(sps.hilbert(x))
+    env = env - env.mean()
+    n = len(env) * pad
+    amp = np.abs(np.fft.rfft(env * np.hanning(len(env)), n)) * 2 / np.sum(np.hanning(len(env)))
+    return np.fft.rfftfreq(n, 1 / fs), amp
+
+
+def peak_near(freqs: np.ndarray, amp: np.ndarray, f0: float, tol_hz: float) -> tuple[float, float]:
+    """(frequency, amplitude) of the largest line within ``tol_hz`` of ``f0``, refined by a parabola."""
+    sel = np.flatnonzero((freqs >= f0 - tol_hz) & (freqs <= f0 + tol_hz))
+    i = sel[np.argmax(amp[sel])]
+    return _refine(freqs, amp, i)
+
+
+def strongest_peak(freqs: np.ndarray, amp: np.ndarray, fmin: float, fmax: float) -> tuple[float, float]:
+    """(frequency, amplitude) of the largest line in [fmin, fmax]."""
+    sel = np.flatnonzero((freqs >= fmin) & (freqs <= fmax))
+    i = sel[np.argmax(amp[sel])]
+    return _refine(freqs, amp, i)
+
+
+def _refine(freqs, amp, i):
+    if 0 < i < len(amp) - 1:
+        a, b, c = amp[i - 1], amp[i], amp[i + 1]
+        denom = a - 2 * b + c
+        shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
+        return float(freqs[i] + shift * (freqs[1] - freqs[0])), float(b)
+    return float(freqs[i]), float(amp[i])
+
+
+def kurtosis(x: np.ndarray) -> float:
+    """Pearson kurtosis (3 for Gaussian noise)."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    return float(np.mean(x**4) / np.mean(x**2) ** 2)
+
+
+def indicators(x: np.ndarray) -> dict[str, float]:
+    """RMS, peak, crest factor and kurtosis of a signal."""
+    x = np.asarray(x, dtype=float)
+    rms = float(np.sqrt(np.mean((x - x.mean()) ** 2)))
+    peak = float(np.max(np.abs(x - x.mean())))
+    return {"rms": rms, "peak": peak, "crest_factor": peak / rms if rms else float("nan"),
+            "kurtosis": kurtosis(x)}

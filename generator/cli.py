@@ -1,0 +1,52 @@
+"""The ``faultgen`` command line: a thin layer over the Python API.
+
+Exit codes: 0 success; 1 a run failed (numerical instability, failed records, verification failure);
+2 bad input (config, arguments, files), reported as one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+
+# subcommand -> module under generator.commands (imported only when needed, so `simulate` starts fast)
+COMMANDS = {
+    "simulate": "simulate",
+    "keys": "keys",
+}
+
+
+def build_parser(commands=COMMANDS) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="faultgen", description="Synthetic rolling-bearing fault vibration data.")
+    parser.add_argument("--version", action="version", version=f"faultgen {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, module_name in commands.items():
+        module = importlib.import_module(f".commands.{module_name}", __package__)
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.configure(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .errors import ConfigError, SimulationError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except ConfigError as exc:
+        print(f"faultgen: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"faultgen: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("faultgen: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

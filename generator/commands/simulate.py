@@ -1,0 +1,37 @@
+"""``faultgen simulate CONFIG.toml --out FILE.h5 [--set SECTION.KEY=VALUE]... [--plot FILE.png]``."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "simulate one record from a TOML config and write it as HDF5"
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="TOML config (see `faultgen keys` for every key)")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="output HDF5 file (data contract in datasets/README.md)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", dest="overrides",
+                   help="override a config key, e.g. --set operating.speed_rpm=1000 (repeatable)")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw the time signal and envelope spectrum")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import config
+    from ..simulate import save, simulate
+
+    cfg = config.load(args.config, args.overrides)
+    record = simulate(cfg)
+    save(args.out, [record], config.to_json(cfg), config.sha256(cfg))
+    if args.plot:
+        from ..plots import record_figure, save_figure
+
+        ch = record.channels.index("y")
+        p = record.params
+        lines = {"BPFO": p["bpfo_hz"]} if cfg["fault.type"] in ("outer_race", "none") else {}
+        title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
+                 f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
+                 f"kinematics={cfg['model.kinematics']}")
+        save_figure(record_figure(record.signal[ch], record.fs_hz, "y", lines, title), args.plot)
+    print(f"wrote {args.out}: {record.signal.shape[0]} channels x {record.signal.shape[1]} samples at "
+          f"{record.fs_hz:g} Hz (BPFO {record.params['bpfo_hz']:.2f} Hz)")
+    return 0
