@@ -6,6 +6,7 @@ filled in), in registry order.  ``nest`` turns it back into the TOML/JSON shape.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import tomllib
@@ -21,7 +22,9 @@ def flatten(doc: Mapping[str, Any], *, source: str = "config") -> dict[str, Any]
     for name, value in doc.items():
         if isinstance(value, Mapping):
             if name not in SECTIONS:
-                lookup(name)  # raises "unknown key" with a suggestion for a misspelt section
+                close = difflib.get_close_matches(name, SECTIONS, n=1)
+                hint = f" (did you mean [{close[0]}]?)" if close else ""
+                raise ConfigError(f"{name}: unknown section in {source}{hint}")
             for sub, subvalue in value.items():
                 key = f"{name}.{sub}"
                 if isinstance(subvalue, Mapping):

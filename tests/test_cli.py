@@ -1,0 +1,127 @@
+"""`faultgen simulate` end to end: output contract, reproducibility, and one-line errors for bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from generator.shards import file_sha256
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ["--set", "signal.duration_s=0.1", "--set", "signal.fs_hz=12000", "--set", "model.settle_s=0.01"]
+
+
+def faultgen(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "generator", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or ROOT)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim") / "rec.h5"
+    res = faultgen("simulate", ROOT / "configs/paper_1750rpm.toml", "--out", out, *SHORT,
+                   "--plot", out.with_suffix(".png"))
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_output_follows_the_data_contract(simulated):
+    with h5py.File(simulated) as f:
+        for key in ("schema_version", "generator_version", "fs_hz", "config_json", "config_sha256"):
+            assert key in f.attrs
+        assert f.attrs["fs_hz"] == 12000
+        sig = f["signal"]
+        assert sig.dtype == np.float32 and sig.shape == (1, 2, 1200)
+        assert json.loads(sig.attrs["channels"]) == ["x", "y"]
+        assert json.loads(f["label"].attrs["classes"]) == ["normal", "outer_race", "inner_race", "ball"]
+        assert f["label"][0] == 1
+        params = f["params"]
+        for col in ("speed_rpm", "radial_load_n", "defect_size_mm", "seed", "bpfo_hz", "bpfi_hz", "bsf_hz",
+                    "ftf_hz"):
+            assert params[col].shape == (1,) and "unit" in params[col].attrs
+        assert params["speed_rpm"][0] == 1750 and params["defect_size_mm"][0] == pytest.approx(0.2)
+        assert params["bpfo_hz"].attrs["unit"] == "Hz"
+        cfg = json.loads(f.attrs["config_json"])
+        assert cfg["operating"]["speed_rpm"] == 1750 and cfg["signal"]["duration_s"] == 0.1
+        assert np.all(np.isfinite(sig[()]))
+    assert simulated.with_suffix(".png").stat().st_size > 10_000
+
+
+def test_same_config_same_bytes(simulated, tmp_path):
+    again = tmp_path / "again.h5"
+    res = faultgen("simulate", ROOT / "configs/paper_1750rpm.toml", "--out", again, *SHORT)
+    assert res.returncode == 0, res.stderr
+    assert file_sha256(again) == file_sha256(simulated)
+
+
+def test_noise_follows_the_seed(tmp_path):
+    paths = {}
+    for seed in (1, 1, 2):
+        p = tmp_path / f"n{seed}-{len(paths)}.h5"
+        res = faultgen("simulate", ROOT / "configs/paper_1750rpm.toml", "--out", p, *SHORT,
+                       "--set", "signal.snr_db=10", "--set", f"seed={seed}")
+        assert res.returncode == 0, res.stderr
+        paths[len(paths)] = p
+    assert file_sha256(paths[0]) == file_sha256(paths[1])
+    assert file_sha256(paths[0]) != file_sha256(paths[2])
+
+
+BAD = [
+    ("missing file", ["simulate", "nope.toml"], "nope.toml: no such config file"),
+    ("invalid toml", ["simulate", "{bad}"], "invalid TOML"),
+    ("unknown key", ["simulate", "{good}", "--set", "operating.sped_rpm=3"],
+     "operating.sped_rpm: unknown key (did you mean 'operating.speed_rpm'?)"),
+    ("wrong type", ["simulate", "{good}", "--set", "operating.speed_rpm=fast"],
+     "operating.speed_rpm: expected a number, got 'fast'"),
+    ("negative speed", ["simulate", "{good}", "--set", "operating.speed_rpm=-5"],
+     "operating.speed_rpm = -5.0 rpm is out of range (must be > 0 and <= 60000)"),
+    ("defect larger than the ball", ["simulate", "{good}", "--set", "fault.size_mm=9"],
+     "fault.size_mm = 9 mm is not smaller than the ball"),
+    ("zero balls", ["simulate", "{good}", "--set", "bearing.n_balls=0"], "bearing.n_balls = 0 is out of range"),
+    ("dt too large", ["simulate", "{good}", "--set", "model.dt_s=5e-4"], "model.dt_s = 0.0005 s is too large to be stable"),
+    ("healthy with a defect", ["simulate", "{good}", "--set", "fault.type=\"none\""],
+     "fault.size_mm = 0.2 mm given for a healthy bearing"),
+    ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not one of"),
+    ("unknown section", ["simulate", "{unknown_section}"], "operatin: unknown section in"),
+]
+
+
+@pytest.mark.parametrize("name,args,message", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, name, args, message):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[operating\nspeed_rpm = 3\n")
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text("[operatin]\nspeed_rpm = 3\n")
+    subs = {"{bad}": bad, "{good}": ROOT / "configs/paper_1750rpm.toml", "{unknown_section}": unknown}
+    args = [subs.get(a, a) for a in args]
+    out = tmp_path / "out.h5"
+    res = faultgen(*args, "--out", out, *SHORT, cwd=tmp_path)
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("faultgen: error: "), res.stderr
+    assert message in lines[0]
+    assert not out.exists()
+    assert list(tmp_path.glob("*.h5")) == [] and list(tmp_path.glob(".tmp-*")) == []
+
+
+def test_every_subcommand_has_help():
+    from generator.cli import COMMANDS
+
+    for name in COMMANDS:
+        res = faultgen(name, "--help")
+        assert res.returncode == 0 and "usage: faultgen " + name in res.stdout
+    res = faultgen("--help")
+    assert res.returncode == 0 and "simulate" in res.stdout
+
+
+def test_keys_lists_the_registry():
+    res = faultgen("keys")
+    assert res.returncode == 0
+    from generator.params import PARAMS
+
+    for p in PARAMS:
+        assert p.key in res.stdout

@@ -1,0 +1,52 @@
+"""The registry and the TOML/--set loader."""
+
+import pytest
+
+from generator import config
+from generator.errors import ConfigError
+from generator.params import BY_KEY, PARAMS
+
+
+def test_defaults_resolve_and_round_trip_through_json():
+    cfg = config.resolve({})
+    assert set(cfg) == set(BY_KEY)
+    assert config.from_json(config.to_json(cfg)) == cfg
+    assert len(config.sha256(cfg)) == 64
+
+
+def test_set_overrides_parse_toml_values_and_bare_strings(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[fault]\ntype = "outer_race"\nsize_mm = 0.2\n')
+    cfg = config.load(path, ["operating.speed_rpm=1000", "model.deformation=false", "model.kinematics=standard"])
+    assert cfg["operating.speed_rpm"] == 1000.0 and cfg["model.deformation"] is False
+    assert cfg["model.kinematics"] == "standard" and cfg["fault.size_mm"] == 0.2
+
+
+@pytest.mark.parametrize("flat,message", [
+    ({"operating.speed_rpm": 0}, "operating.speed_rpm = 0.0 rpm is out of range (must be > 0 and <= 60000)"),
+    ({"model.deformation": 1}, "model.deformation: expected true or false, got 1"),
+    ({"bearing.n_balls": 2.5}, "bearing.n_balls: expected an integer, got 2.5"),
+    ({"fault.type": "outer_race"}, "fault.size_mm must be > 0 for fault.type = 'outer_race'"),
+    ({"signal.fs_hz": float("inf")}, "signal.fs_hz: expected a finite number"),
+    ({"model.friction_coefficient": 2}, "model.friction_coefficient = 2.0 is out of range (must be >= 0 and <= 1)"),
+])
+def test_resolve_rejects_with_the_key_named(flat, message):
+    with pytest.raises(ConfigError) as err:
+        config.resolve(flat)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_every_key_has_unit_help_and_a_valid_default():
+    for p in PARAMS:
+        assert p.help and p.column
+        assert p.check(p.default) == p.default or p.default is None
+
+
+def test_nested_tables_and_top_level_keys(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("seed = 7\n[signal]\nsnr_db = 20\n")
+    cfg = config.load(path)
+    assert cfg["seed"] == 7 and cfg["signal.snr_db"] == 20.0
+    path.write_text("signal = 3\n")
+    with pytest.raises(ConfigError, match=r"signal: expected a \[signal\] table"):
+        config.load(path)
