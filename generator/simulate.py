@@ -75,13 +75,20 @@ class Record:
     config: dict[str, Any]
 
 
-def prepare(cfg: dict[str, Any]) -> Model:
-    """Check a resolved config against the physics and build the kernel's constants."""
+def check(cfg: dict[str, Any]) -> Bearing:
+    """The physics checks of a resolved config that need no static solution (cheap: a sweep runs them
+    on every grid point up front); returns the bearing.  :func:`prepare` runs them too."""
     bearing = resolve_bearing(cfg)
-    size_m = cfg["fault.size_mm"] * 1e-3
     if cfg["fault.size_mm"] >= bearing.ball_diameter_mm:
         raise ConfigError(f"fault.size_mm = {cfg['fault.size_mm']:g} mm is not smaller than the ball "
                           f"(ball diameter {bearing.ball_diameter_mm:g} mm)")
+    return bearing
+
+
+def prepare(cfg: dict[str, Any]) -> Model:
+    """Check a resolved config against the physics and build the kernel's constants."""
+    bearing = check(cfg)
+    size_m = cfg["fault.size_mm"] * 1e-3
     shaft = 2 * math.pi * cfg["operating.speed_rpm"] / 60  # Eq. (19)
     cage = bearing.cage_ratio(cfg["model.kinematics"]) * shaft  # Eq. (20) or standard
     mass = cfg["model.mass_kg"]
@@ -212,4 +219,4 @@ def save(path, records: list[Record], config_json: str, config_sha256: str, attr
         column_units(), config_json, config_sha256, attrs)
 
 
-__all__ = ["simulate", "prepare", "simulate_raw", "save", "Record", "Model", "SimulationError"]
+__all__ = ["simulate", "check", "prepare", "simulate_raw", "save", "Record", "Model", "SimulationError"]
