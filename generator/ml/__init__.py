@@ -1,0 +1,19 @@
+"""Machine learning on faultgen corpora and real CWRU records.
+
+* :mod:`generator.ml.dataset` -- a map-style torch ``Dataset`` of fixed-length windows over shards,
+  corpus folders or CWRU records (one code path for both), and leakage-free splits by record;
+* :mod:`generator.ml.cwru` -- the CWRU registry and loaders for the official ``.mat`` files and the
+  ``.npz`` re-packaging (torch-free);
+* :mod:`generator.ml.transforms` -- per-window normalisation, envelope and order spectra (numpy);
+* :mod:`generator.ml.model`, :mod:`generator.ml.train`, :mod:`generator.ml.evaluate` -- the baseline
+  1-D CNN, its training loop and checkpoint, and the evaluation on CWRU records.
+
+Nothing is imported here, so ``import generator.ml.cwru`` does not pull in torch.
+"""
+
+CLASSES = ("normal", "outer_race", "inner_race", "ball")
+"""The four classes the classifier and the CWRU evaluation use (the CWRU record types).
+
+Shards may hold more classes (``generator.params.CLASSES``); their labels are mapped by name, and
+records of other classes are left out of a 4-class dataset when it is built with ``other="skip"``.
+"""

@@ -1,0 +1,530 @@
+"""A map-style torch Dataset of fixed-length windows over shards, corpus folders or CWRU records.
+
+Sources
+    :class:`ShardSource` reads one HDF5 file of the data contract (:mod:`generator.shards`);
+    :class:`generator.ml.cwru.CwruSource` reads CWRU records.  Both expose the same small interface
+    (``n_records``, ``lengths``, ``labels`` + ``classes``, ``columns`` per-record metadata,
+    ``channels``, ``fs_hz``, ``read(rows, starts, window, channel_idx)``), so one Dataset, one
+    training loop and one evaluation serve synthetic and real data.
+
+Index
+    Windows ``[start, start + window)`` with ``start = 0, stride, 2 stride, ...`` (no partial window
+    at the end).  The index is three numpy arrays per record (source, row, first window); window
+    ``i`` is located by ``searchsorted``, so memory is O(records), not O(windows).  Metadata and
+    targets are readable without loading any signal (``records``, ``targets()``).
+
+Processes
+    Nothing is opened at construction (metadata is read and the file closed).  Each process opens its
+    own handle on first read and notices a fork (pid check), so ``DataLoader(num_workers=2,
+    persistent_workers=True)`` works under fork and spawn.  A contiguous, uncompressed float32
+    ``signal`` dataset (what :func:`generator.shards.write_records` writes) is read through a numpy
+    memory map at the dataset's file offset (h5py locates it); anything else through h5py.
+
+Samples
+    ``ds[i]`` is a dict ``{"x": float32 [channels, n], "y": target, "index", "record", "start"}`` plus the
+    ``meta`` columns asked for; ``ds[[i, j, ...]]`` is the same dict batched (one read per record),
+    which :func:`make_loader` uses to skip per-window Python overhead.  ``__getitems__`` makes the
+    default ``DataLoader(ds, batch_size=...)`` batch reads too.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import h5py
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from ..errors import ConfigError
+from . import CLASSES
+from ..shards import FILE_TYPE, TMP_PREFIX
+from . import transforms as T
+
+_INHERITED: list[Any] = []  # handles opened before a fork: kept alive in the child, never used or closed
+
+
+class ShardSource:
+    """One HDF5 records file as a Dataset source (metadata read eagerly, signals lazily per process)."""
+
+    def __init__(self, path: str | Path, mmap: bool = True):
+        self.path = Path(path)
+        self.name = str(self.path)
+        self.mmap = mmap
+        try:
+            f = h5py.File(self.path, "r")
+        except (OSError, FileNotFoundError) as exc:
+            raise ConfigError(f"{self.path}: not a readable HDF5 file ({exc})") from None
+        with f:
+            if f.attrs.get("file_type") != FILE_TYPE:
+                raise ConfigError(f"{self.path}: not a faultgen records file")
+            ds = f["signal"]
+            self.shape = tuple(ds.shape)
+            self.fs_hz = float(f.attrs["fs_hz"])
+            self.channels = tuple(json.loads(ds.attrs["channels"]))
+            self.classes = tuple(json.loads(f["label"].attrs["classes"]))
+            self.labels = np.asarray(f["label"][()], dtype=np.int64)
+            self.config_sha256 = str(f.attrs.get("config_sha256", ""))
+            self.columns: dict[str, np.ndarray] = {}
+            self.units: dict[str, str] = {}
+            for name, col in f["params"].items():
+                data = col[()]
+                if col.dtype.kind == "O":
+                    data = np.array([v.decode() if isinstance(v, bytes) else v for v in data], dtype=object)
+                self.columns[name] = data
+                self.units[name] = str(col.attrs.get("unit", ""))
+        self.lengths = np.full(self.shape[0], self.shape[2], dtype=np.int64)
+        self._pid: int | None = None
+        self._mm: np.ndarray | None = None
+        self._h5: h5py.File | None = None
+        self._ds = None
+
+    @property
+    def n_records(self) -> int:
+        return self.shape[0]
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.update(_pid=None, _mm=None, _h5=None, _ds=None)
+        return state
+
+    def _open(self) -> None:
+        pid = os.getpid()
+        if self._pid == pid:
+            return
+        if self._h5 is not None:  # opened by the parent before a fork: never touch it here
+            _INHERITED.append(self._h5)
+        self._pid, self._mm, self._h5, self._ds = pid, None, None, None
+        if self.mmap:
+            with h5py.File(self.path, "r") as f:
+                ds = f["signal"]
+                offset = ds.id.get_offset()
+                plain = (ds.chunks is None and ds.compression is None and not ds.external
+                         and ds.dtype == np.dtype("<f4") and offset is not None)
+                if plain:
+                    self._mm = np.memmap(self.path, dtype="<f4", mode="r", offset=offset, shape=ds.shape)
+        if self._mm is None:
+            self._h5 = h5py.File(self.path, "r")
+            self._ds = self._h5["signal"]
+
+    @property
+    def memory_mapped(self) -> bool:
+        self._open()
+        return self._mm is not None
+
+    def read(self, rows: np.ndarray, starts: np.ndarray, window: int, channel_idx: Sequence[int]) -> np.ndarray:
+        """Windows ``signal[rows[i], channel_idx, starts[i]:starts[i] + window]`` as float32 [B, C, window]."""
+        self._open()
+        ch = list(channel_idx)
+        chsel = slice(ch[0], ch[-1] + 1) if ch == list(range(ch[0], ch[-1] + 1)) else ch
+        out = np.empty((len(rows), len(ch), window), dtype=np.float32)
+        if self._mm is not None:
+            mm = self._mm
+            for i, (r, s) in enumerate(zip(rows.tolist(), starts.tolist())):
+                out[i] = mm[r, chsel, s:s + window]
+            return out
+        # h5py: one hyperslab per record when its windows are close together, else one per window
+        order = np.lexsort((starts, rows))
+        rows_o, starts_o = rows[order], starts[order]
+        cut = np.flatnonzero(np.diff(rows_o)) + 1
+        for grp in np.split(np.arange(len(order)), cut):
+            r = int(rows_o[grp[0]])
+            lo, hi = int(starts_o[grp[0]]), int(starts_o[grp[-1]]) + window
+            if hi - lo <= 4 * window * len(grp):
+                block = self._ds[r, :, lo:hi][chsel]
+                for g in grp:
+                    s = int(starts_o[g]) - lo
+                    out[order[g]] = block[:, s:s + window]
+            else:
+                for g in grp:
+                    s = int(starts_o[g])
+                    out[order[g]] = self._ds[r, :, s:s + window][chsel]
+        return out
+
+    def close(self) -> None:
+        if self._h5 is not None and self._pid == os.getpid():
+            self._h5.close()
+        self._pid, self._mm, self._h5, self._ds = None, None, None, None
+
+
+def corpus_files(path: str | Path) -> list[Path]:
+    """The shard files of ``path``: the file itself, the shards a ``manifest.json`` lists, else ``*.h5``."""
+    path = Path(path)
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise ConfigError(f"{path}: no such file or folder")
+    manifest = path / "manifest.json"
+    if manifest.is_file():
+        try:
+            entries = json.loads(manifest.read_text())["shards"]
+            files = [path / e["file"] for e in entries]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ConfigError(f"{manifest}: not a corpus manifest ({exc})") from None
+        missing = [f.name for f in files if not f.is_file()]
+        if missing:
+            raise ConfigError(f"{manifest}: lists {len(missing)} missing shard(s), e.g. {missing[0]}")
+    else:
+        files = sorted(p for p in path.glob("*.h5") if not p.name.startswith(TMP_PREFIX))
+    if not files:
+        raise ConfigError(f"{path}: no shards (no manifest.json and no *.h5 files)")
+    return files
+
+
+def open_sources(paths: str | Path | Iterable[str | Path], mmap: bool = True) -> list[ShardSource]:
+    """ShardSources for one or several shard files or corpus folders."""
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    return [ShardSource(f, mmap=mmap) for p in paths for f in corpus_files(p)]
+
+
+def _concat_column(parts: list[np.ndarray | None], lengths: list[int]) -> np.ndarray:
+    present = [p for p in parts if p is not None]
+    if all(p.dtype.kind in "biuf" for p in present):
+        if any(p is None for p in parts):
+            parts = [np.full(n, np.nan) if p is None else p.astype(np.float64) for p, n in zip(parts, lengths)]
+        return np.concatenate(parts)
+    out = []
+    for p, n in zip(parts, lengths):
+        out.extend([None] * n if p is None else p.tolist())
+    return np.array(out, dtype=object)
+
+
+class WindowDataset(Dataset):
+    """Windows of ``window`` samples every ``stride`` samples, over one or several sources.
+
+    Parameters
+    ----------
+    sources : sources or paths (shard files, corpus folders); see :func:`open_sources`.
+    window, stride : samples; ``stride`` defaults to ``window`` (no overlap).
+    target : ``"label"`` (fault class index into ``classes``) or any ``params`` column
+        (``"defect_size_mm"``, ``"speed_rpm"``, ...), or a list of names (then ``y`` is a dict).
+        String columns become category indices into ``target_classes[name]``.
+    channels : channel names to read (default: the first source's channels).
+    transform : a chain name (``"normalize"``, ``"envelope,normalize"``, ``"order"``), spec or
+        :class:`generator.ml.transforms.Compose`; applied per batch, in the worker.
+    classes : class names that ``label`` indexes (labels of every source are mapped by name).
+    meta : extra per-record columns returned with each sample.
+    other : what to do with records whose class is not in ``classes``: ``"error"`` or ``"skip"``
+        (they stay in ``records`` with label -1 and no windows; ``n_skipped`` counts them).
+    """
+
+    def __init__(self, sources, window: int = 2048, stride: int | None = None, target: str | Sequence[str] = "label",
+                 channels: Sequence[str] | None = None, transform=None, classes: Sequence[str] = CLASSES,
+                 meta: Sequence[str] = (), other: str = "error"):
+        if isinstance(sources, (str, Path)) or (isinstance(sources, (list, tuple)) and sources
+                                                 and isinstance(sources[0], (str, Path))):
+            sources = open_sources(sources)
+        self.sources = list(sources)
+        if not self.sources:
+            raise ConfigError("no data sources")
+        self.window = int(window)
+        self.stride = int(stride) if stride else self.window
+        if self.window < 1 or self.stride < 1:
+            raise ConfigError(f"window ({window}) and stride ({stride}) must be positive")
+        fs = {s.fs_hz for s in self.sources}
+        if max(fs) - min(fs) > 1e-9 * max(fs):
+            raise ConfigError(f"sources have different sample rates ({', '.join(f'{f:g}' for f in sorted(fs))} Hz)")
+        self.fs_hz = self.sources[0].fs_hz
+        self.channels = tuple(channels) if channels else tuple(self.sources[0].channels)
+        self._chan_idx = []
+        for s in self.sources:
+            missing = [c for c in self.channels if c not in s.channels]
+            if missing:
+                raise ConfigError(f"{s.name}: no channel {missing[0]!r} (has {', '.join(s.channels)})")
+            self._chan_idx.append([s.channels.index(c) for c in self.channels])
+        self.classes = tuple(classes)
+        self.transform = T.from_spec(transform)
+        self.meta = tuple(meta)
+        if other not in ("error", "skip"):
+            raise ConfigError(f"other={other!r}: use 'error' or 'skip'")
+        self._other = other
+        self._build_records()
+        self._build_targets(target)
+        if self.transform.needs_speed and "speed_rpm" not in self.records:
+            raise ConfigError("the order-spectrum transform needs a speed_rpm column")
+        for m in self.meta:
+            if m not in self.records:
+                raise ConfigError(f"meta column {m!r}: not in the data")
+
+    # --- index ----------------------------------------------------------------------------------
+    def _build_records(self) -> None:
+        lengths = [int(s.n_records) for s in self.sources]
+        src = np.repeat(np.arange(len(self.sources)), lengths)
+        row = np.concatenate([np.arange(n) for n in lengths]) if lengths else np.zeros(0, np.int64)
+        length = np.concatenate([np.asarray(s.lengths, dtype=np.int64) for s in self.sources])
+        labels = []
+        for s in self.sources:
+            mapping = np.array([self.classes.index(c) if c in self.classes else -1 for c in s.classes],
+                               dtype=np.int64)
+            lab = mapping[s.labels] if len(s.labels) else s.labels
+            if self._other == "error" and (lab < 0).any():
+                bad = s.classes[int(s.labels[np.argmax(lab < 0)])]
+                raise ConfigError(f"{s.name}: class {bad!r} is not one of {', '.join(self.classes)}")
+            labels.append(lab)
+        label = np.concatenate(labels)
+        n_win = np.where(length >= self.window, (length - self.window) // self.stride + 1, 0).astype(np.int64)
+        n_win[label < 0] = 0
+        self.n_skipped = int((label < 0).sum())
+        self._rec_source = src.astype(np.int64)
+        self._rec_row = row.astype(np.int64)
+        self._win_end = np.cumsum(n_win)
+        self._win_first = self._win_end - n_win
+        self.records: dict[str, np.ndarray] = {
+            "source": self._rec_source, "row": self._rec_row, "length": length, "n_windows": n_win,
+            "label": label, "class": np.array([self.classes[i] if i >= 0 else None for i in label], dtype=object),
+        }
+        names: list[str] = []
+        for s in self.sources:
+            names += [c for c in s.columns if c not in names and c not in self.records]
+        for name in names:
+            self.records[name] = _concat_column([s.columns.get(name) for s in self.sources], lengths)
+
+    def _build_targets(self, target) -> None:
+        self.target_names = [target] if isinstance(target, str) else list(target)
+        self.target_classes: dict[str, tuple[str, ...]] = {}
+        self._targets: dict[str, np.ndarray] = {}
+        for name in self.target_names:
+            if name in ("label", "class"):
+                self._targets[name] = self.records["label"]
+                self.target_classes[name] = self.classes
+                continue
+            col = self.records.get(name)
+            if col is None:
+                have = ", ".join(["label"] + [k for k in self.records if k not in ("source", "row", "class")])
+                raise ConfigError(f"target {name!r}: no such column (have {have})")
+            if col.dtype == object:
+                cats = tuple(sorted({str(v) for v in col}))
+                self.target_classes[name] = cats
+                self._targets[name] = np.array([cats.index(str(v)) for v in col], dtype=np.int64)
+            else:
+                self._targets[name] = col.astype(np.float32)
+
+    @property
+    def n_records(self) -> int:
+        return len(self._rec_row)
+
+    def __len__(self) -> int:
+        return int(self._win_end[-1]) if len(self._win_end) else 0
+
+    @property
+    def out_length(self) -> int:
+        """Samples (or bins) per channel of ``x`` after the transform."""
+        return self.transform.out_length(self.window, self.fs_hz)
+
+    def locate(self, index) -> tuple[np.ndarray, np.ndarray]:
+        """(record, start sample) of each window index."""
+        index = np.asarray(index, dtype=np.int64)
+        rec = np.searchsorted(self._win_end, index, side="right")
+        return rec, (index - self._win_first[rec]) * self.stride
+
+    def window_records(self, index=None) -> np.ndarray:
+        """Record of every window (or of the windows ``index``), without reading signals."""
+        if index is None:
+            return np.repeat(np.arange(self.n_records), self.records["n_windows"])
+        return self.locate(index)[0]
+
+    def record_windows(self, records) -> np.ndarray:
+        """Window indices of the given records (sorted as given)."""
+        records = np.asarray(records, dtype=np.int64)
+        if not len(records):
+            return np.zeros(0, dtype=np.int64)
+        n = self.records["n_windows"][records]
+        starts = np.repeat(self._win_first[records], n)
+        offs = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+        return starts + offs
+
+    def targets(self, index=None, name: str | None = None) -> np.ndarray:
+        """Target values of windows (all, or ``index``) without reading signals."""
+        name = name or self.target_names[0]
+        return self._targets[name][self.window_records(index)]
+
+    # --- reading --------------------------------------------------------------------------------
+    def _check_index(self, index) -> np.ndarray:
+        idx = np.asarray(index, dtype=np.int64).reshape(-1)
+        n = len(self)
+        idx = np.where(idx < 0, idx + n, idx)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            raise IndexError(f"window index out of range (dataset has {n} windows)")
+        return idx
+
+    def read_windows(self, index) -> np.ndarray:
+        """Raw windows (before the transform) as float32 [B, channels, window]."""
+        idx = self._check_index(index)
+        rec, start = self.locate(idx)
+        out = np.empty((len(idx), len(self.channels), self.window), dtype=np.float32)
+        src = self._rec_source[rec]
+        for s in np.unique(src):
+            m = src == s
+            out[m] = self.sources[s].read(self._rec_row[rec[m]], start[m], self.window, self._chan_idx[s])
+        return out
+
+    def get_batch(self, index) -> dict[str, Any]:
+        idx = self._check_index(index)
+        rec, start = self.locate(idx)
+        x = self.read_windows(idx)
+        ctx = {"fs_hz": self.fs_hz}
+        if "speed_rpm" in self.records:
+            ctx["speed_rpm"] = self.records["speed_rpm"][rec]
+        x = self.transform(x, ctx)
+        ys = {}
+        for name in self.target_names:
+            ys[name] = torch.from_numpy(np.ascontiguousarray(self._targets[name][rec]))
+        out: dict[str, Any] = {
+            "x": torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)),
+            "y": ys[self.target_names[0]] if len(ys) == 1 else ys,
+            "index": torch.from_numpy(idx), "record": torch.from_numpy(rec),
+            "start": torch.from_numpy(start),
+        }
+        for m in self.meta:
+            col = self.records[m][rec]
+            out[m] = col.tolist() if col.dtype == object else torch.from_numpy(np.ascontiguousarray(col))
+        return out
+
+    def __getitem__(self, index):
+        if isinstance(index, (int, np.integer)):
+            batch = self.get_batch([int(index)])
+            return _unbatch(batch, 0)
+        if isinstance(index, slice):
+            index = np.arange(len(self))[index]
+        return self.get_batch(index)
+
+    def __getitems__(self, indices: Sequence[int]) -> list[dict[str, Any]]:
+        batch = self.get_batch(indices)
+        return [_unbatch(batch, i) for i in range(len(batch["index"]))]
+
+    def close(self) -> None:
+        for s in self.sources:
+            s.close()
+
+
+def _unbatch(batch: Mapping[str, Any], i: int) -> dict[str, Any]:
+    out = {}
+    for k, v in batch.items():
+        out[k] = {kk: vv[i] for kk, vv in v.items()} if isinstance(v, dict) else v[i]
+    return out
+
+
+def shard_dataset(paths, mmap: bool = True, **kwargs) -> WindowDataset:
+    """A :class:`WindowDataset` over shard files / corpus folders."""
+    return WindowDataset(open_sources(paths, mmap=mmap), **kwargs)
+
+
+def cwru_dataset(directory=None, channel: str = "DE", fs_hz: float = 12000.0, records=None, warn=None,
+                 **kwargs) -> WindowDataset:
+    """A :class:`WindowDataset` over the CWRU records in ``directory`` (default: :func:`cwru.default_dir`)."""
+    from .cwru import CwruSource
+
+    src = CwruSource(directory, channel=channel, fs_hz=fs_hz, records=records, warn=warn)
+    if not src.n_records:
+        raise ConfigError(f"{src.directory}: no CWRU records with a {src.channel} channel")
+    return WindowDataset([src], **kwargs)
+
+
+# --- splits ---------------------------------------------------------------------------------------
+
+def split_records(ds: WindowDataset, fractions: Sequence[float] | Mapping[str, float] = (0.8, 0.1, 0.1),
+                  seed: int = 0, group_by: str | Sequence[str] | None = None,
+                  stratify: bool = True) -> dict[str, np.ndarray]:
+    """Assign whole records (or whole parameter groups) to splits; returns {split: record indices}.
+
+    Deterministic from ``seed`` and leakage-free: every window of a record, and with ``group_by``
+    every record sharing those column values (e.g. ``"speed_rpm"`` or ``["defect_size_mm", "seed"]``),
+    is on one side.  Groups are shuffled and handed, one by one, to the split furthest below its
+    share of windows; with ``stratify`` this is done class by class (a group counts for the class of
+    its first record), so every split sees every class when there are enough groups.
+    ``fractions``: 3 numbers -> train/val/test, 2 -> train/val, or a {name: fraction} dict.
+    """
+    if isinstance(fractions, Mapping):
+        names, fr = list(fractions), np.array(list(fractions.values()), dtype=float)
+    else:
+        fr = np.array(fractions, dtype=float)
+        names = {1: ["train"], 2: ["train", "val"], 3: ["train", "val", "test"]}.get(len(fr))
+        if names is None:
+            raise ConfigError("fractions: give 1-3 numbers or a {name: fraction} dict")
+    if (fr < 0).any() or fr.sum() <= 0:
+        raise ConfigError(f"fractions {list(fr)}: must be >= 0 with a positive sum")
+    fr = fr / fr.sum()
+    n = ds.n_records
+    if group_by is None:
+        keys = [(int(s), int(r)) for s, r in zip(ds.records["source"], ds.records["row"])]
+    else:
+        cols = [group_by] if isinstance(group_by, str) else list(group_by)
+        for c in cols:
+            if c not in ds.records:
+                raise ConfigError(f"group_by {c!r}: no such column")
+        keys = [tuple(repr(ds.records[c][i].item() if hasattr(ds.records[c][i], "item") else ds.records[c][i])
+                      for c in cols) for i in range(n)]
+    groups: dict[Any, list[int]] = {}
+    for i, k in enumerate(keys):
+        groups.setdefault(k, []).append(i)
+    group_list = [groups[k] for k in sorted(groups)]
+    weight = ds.records["n_windows"].astype(float)
+    label = ds.records["label"]
+    strata = sorted({int(label[g[0]]) for g in group_list}) if stratify else [None]
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+    out: dict[str, list[int]] = {name: [] for name in names}
+    for stratum in strata:
+        members = [g for g in group_list if stratum is None or int(label[g[0]]) == stratum]
+        got = np.zeros(len(names))
+        total = sum(weight[g].sum() for g in members) or 1.0
+        for j in rng.permutation(len(members)):
+            g = members[j]
+            k = int(np.argmax(fr * total - got))
+            out[names[k]].extend(g)
+            got[k] += max(weight[g].sum(), 1e-9)
+    return {name: np.array(sorted(v), dtype=np.int64) for name, v in out.items()}
+
+
+def split_windows(ds: WindowDataset, *args, **kwargs) -> dict[str, np.ndarray]:
+    """:func:`split_records`, returned as window indices of each split."""
+    return {name: ds.record_windows(recs) for name, recs in split_records(ds, *args, **kwargs).items()}
+
+
+# --- loading --------------------------------------------------------------------------------------
+
+class WindowBatchSampler:
+    """Batches of window indices (numpy arrays), reshuffled every epoch from ``seed`` and the epoch."""
+
+    def __init__(self, indices, batch_size: int = 256, shuffle: bool = False, seed: int = 0,
+                 drop_last: bool = False):
+        self.indices = np.asarray(indices, dtype=np.int64)
+        self.batch_size = int(batch_size)
+        self.shuffle = shuffle
+        self.seed = int(seed)
+        self.drop_last = drop_last
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __iter__(self):
+        idx = self.indices
+        if self.shuffle:
+            rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.epoch,)))
+            idx = idx[rng.permutation(len(idx))]
+        self.epoch += 1
+        n = len(idx)
+        stop = n - n % self.batch_size if self.drop_last else n
+        for i in range(0, stop, self.batch_size):
+            yield idx[i:i + self.batch_size]
+
+    def __len__(self) -> int:
+        n = len(self.indices)
+        return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
+
+
+def make_loader(ds: WindowDataset, indices=None, batch_size: int = 256, shuffle: bool = False, seed: int = 0,
+                num_workers: int = 0, persistent_workers: bool | None = None, multiprocessing_context=None,
+                drop_last: bool = False, **kwargs) -> DataLoader:
+    """A DataLoader that reads whole batches at once (``ds[batch_indices]``) over ``indices``."""
+    sampler = WindowBatchSampler(np.arange(len(ds)) if indices is None else indices, batch_size, shuffle,
+                                 seed, drop_last)
+    if persistent_workers is None:
+        persistent_workers = num_workers > 0
+    return DataLoader(ds, batch_size=None, sampler=sampler, num_workers=num_workers,
+                      persistent_workers=persistent_workers and num_workers > 0,
+                      multiprocessing_context=multiprocessing_context if num_workers > 0 else None, **kwargs)

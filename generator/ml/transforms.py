@@ -1,0 +1,179 @@
+"""Window transforms, vectorised over a batch: numpy ``[batch, channels, samples]`` in and out.
+
+Each transform is a small picklable object with ``__call__(x, ctx)`` where ``ctx`` holds ``fs_hz``
+(float) and per-window metadata arrays (``speed_rpm``), and a ``spec()`` dict so a trained model
+can rebuild exactly the transform it was trained with (:func:`from_spec`).  On the command line a
+transform is named by a comma-separated chain, e.g. ``normalize`` or ``envelope,normalize``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from scipy import signal as sps
+
+
+class Normalize:
+    """Per-window, per-channel standardisation: ``(x - mean) / std`` (std floored at ``eps``).
+
+    Removes the unit and gain of the sensor chain (the simulator writes m/s^2, CWRU records are in g).
+    """
+
+    name = "normalize"
+
+    def __init__(self, eps: float = 1e-8):
+        self.eps = float(eps)
+
+    def __call__(self, x: np.ndarray, ctx: Mapping[str, Any]) -> np.ndarray:
+        mean = x.mean(axis=-1, keepdims=True)
+        std = x.std(axis=-1, keepdims=True)
+        return ((x - mean) / np.maximum(std, self.eps)).astype(np.float32)
+
+    def spec(self) -> dict:
+        return {"name": self.name, "eps": self.eps}
+
+    def out_length(self, n: int, fs_hz: float) -> int:
+        return n
+
+
+def _envelope_amplitude(x: np.ndarray) -> np.ndarray:
+    """One-sided amplitude spectrum of the Hilbert envelope (mean removed, Hann window), last axis."""
+    x = x - x.mean(axis=-1, keepdims=True)
+    env = np.abs(sps.hilbert(x, axis=-1))
+    env = env - env.mean(axis=-1, keepdims=True)
+    w = np.hanning(x.shape[-1])
+    return np.abs(np.fft.rfft(env * w, axis=-1)) * (2.0 / w.sum())
+
+
+class EnvelopeSpectrum:
+    """Envelope spectrum of each window up to ``max_hz`` (the fault lines BPFO/BPFI/BSF live low).
+
+    Output length: the rFFT bins with frequency <= ``max_hz`` (resolution fs / window).
+    """
+
+    name = "envelope"
+
+    def __init__(self, max_hz: float = 1000.0):
+        self.max_hz = float(max_hz)
+
+    def out_length(self, n: int, fs_hz: float) -> int:
+        return int(min(n // 2, np.floor(self.max_hz * n / fs_hz))) + 1
+
+    def __call__(self, x: np.ndarray, ctx: Mapping[str, Any]) -> np.ndarray:
+        amp = _envelope_amplitude(x.astype(np.float64))
+        return amp[..., :self.out_length(x.shape[-1], ctx["fs_hz"])].astype(np.float32)
+
+    def spec(self) -> dict:
+        return {"name": self.name, "max_hz": self.max_hz}
+
+
+class OrderSpectrum:
+    """Envelope (or plain) amplitude spectrum resampled onto a grid of shaft orders, using the speed.
+
+    ``n_bins`` orders from 0 to ``max_order`` (frequency = order x speed_rpm / 60), linear
+    interpolation between FFT bins.  For a constant speed within a window this is the order spectrum
+    of computed order tracking; the fault lines (BPFO 3.58x, BPFI 5.42x, 2xBSF 4.71x for the 6205)
+    then sit at the same bins whatever the speed.  Needs ``speed_rpm`` for every window.
+    """
+
+    name = "order"
+
+    def __init__(self, max_order: float = 12.0, n_bins: int = 512, envelope: bool = True):
+        self.max_order = float(max_order)
+        self.n_bins = int(n_bins)
+        self.envelope = bool(envelope)
+
+    def out_length(self, n: int, fs_hz: float) -> int:
+        return self.n_bins
+
+    def __call__(self, x: np.ndarray, ctx: Mapping[str, Any]) -> np.ndarray:
+        speed = ctx.get("speed_rpm")
+        if speed is None:
+            raise ValueError("order spectrum needs a speed_rpm column for every window")
+        x = x.astype(np.float64)
+        n = x.shape[-1]
+        if self.envelope:
+            amp = _envelope_amplitude(x)
+        else:
+            w = np.hanning(n)
+            amp = np.abs(np.fft.rfft((x - x.mean(axis=-1, keepdims=True)) * w, axis=-1)) * (2.0 / w.sum())
+        df = ctx["fs_hz"] / n
+        orders = np.linspace(0.0, self.max_order, self.n_bins)
+        shaft_hz = np.asarray(speed, dtype=np.float64).reshape(-1) / 60.0  # [batch]
+        pos = np.clip(orders[None, :] * shaft_hz[:, None] / df, 0, amp.shape[-1] - 1)  # [batch, bins]
+        lo = np.floor(pos).astype(np.int64)
+        hi = np.minimum(lo + 1, amp.shape[-1] - 1)
+        frac = (pos - lo)[:, None, :]
+        b = np.arange(x.shape[0])[:, None, None]
+        c = np.arange(x.shape[1])[None, :, None]
+        out = amp[b, c, lo[:, None, :]] * (1 - frac) + amp[b, c, hi[:, None, :]] * frac
+        return out.astype(np.float32)
+
+    def spec(self) -> dict:
+        return {"name": self.name, "max_order": self.max_order, "n_bins": self.n_bins, "envelope": self.envelope}
+
+
+class Compose:
+    """Apply transforms in order."""
+
+    name = "compose"
+
+    def __init__(self, transforms: Sequence):
+        self.transforms = list(transforms)
+
+    def __call__(self, x: np.ndarray, ctx: Mapping[str, Any]) -> np.ndarray:
+        for t in self.transforms:
+            x = t(x, ctx)
+        return x
+
+    def out_length(self, n: int, fs_hz: float) -> int:
+        for t in self.transforms:
+            n = t.out_length(n, fs_hz)
+        return n
+
+    def spec(self) -> list[dict]:
+        return [t.spec() for t in self.transforms]
+
+    @property
+    def needs_speed(self) -> bool:
+        return any(isinstance(t, OrderSpectrum) for t in self.transforms)
+
+    @property
+    def spectral(self) -> bool:
+        return any(isinstance(t, (OrderSpectrum, EnvelopeSpectrum)) for t in self.transforms)
+
+    def describe(self) -> str:
+        return ",".join(t.name for t in self.transforms) or "none"
+
+
+KINDS = {"normalize": Normalize, "envelope": EnvelopeSpectrum, "order": OrderSpectrum}
+
+
+def from_spec(spec: Any) -> Compose:
+    """A :class:`Compose` from a chain string (``"envelope,normalize"``), a spec dict or list of them.
+
+    ``None``, ``""`` and ``"none"`` give the identity.
+    """
+    from ..errors import ConfigError
+
+    if isinstance(spec, Compose):
+        return spec
+    if spec is None:
+        return Compose([])
+    if isinstance(spec, str):
+        names = [s.strip() for s in spec.split(",") if s.strip() and s.strip() != "none"]
+        spec = [{"name": n} for n in names]
+    if isinstance(spec, Mapping):
+        spec = [spec]
+    out = []
+    for item in spec:
+        item = dict(item)
+        name = item.pop("name", None)
+        if name not in KINDS:
+            raise ConfigError(f"transform {name!r}: unknown (use none or a chain of {', '.join(KINDS)})")
+        try:
+            out.append(KINDS[name](**item))
+        except TypeError as exc:
+            raise ConfigError(f"transform {name!r}: bad options {item} ({exc})") from None
+    return Compose(out)
