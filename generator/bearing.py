@@ -32,6 +32,7 @@ class Bearing:
     contact_angle_deg: float = 0.0
     ball_mass_kg: float | None = None  # None: solid steel sphere of the ball diameter
     groove_ratio_outer: float = 0.53  # f_o = outer groove radius / D_r
+    groove_ratio_inner: float = 0.52  # f_i = inner groove radius / D_r
 
     def __post_init__(self):
         if self.ball_mass_kg is None:
@@ -49,6 +50,26 @@ class Bearing:
         """Radius of the outer raceway bottom, (d_m + D_r)/2."""
         return (self.pitch_diameter_mm + self.ball_diameter_mm) / 2
 
+    @property
+    def inner_raceway_radius_mm(self) -> float:
+        """Radius of the inner raceway bottom, (d_m - D_r)/2."""
+        return (self.pitch_diameter_mm - self.ball_diameter_mm) / 2
+
+    @property
+    def outer_section_mm(self) -> float:
+        """Outer ring thickness under the raceway, (D_o - d_m - D_r)/2."""
+        return (self.outer_diameter_mm - self.pitch_diameter_mm - self.ball_diameter_mm) / 2
+
+    @property
+    def inner_section_mm(self) -> float:
+        """Inner ring thickness under the raceway, (d_m - D_r - D_i)/2."""
+        return (self.pitch_diameter_mm - self.ball_diameter_mm - self.inner_diameter_mm) / 2
+
+    def curvature_sum_inner(self) -> float:
+        """Curvature sum of the ball/inner-race contact in 1/mm (Harris): (1/D_r)(4 - 1/f_i + 2 gamma/(1 - gamma))."""
+        g = self.gamma
+        return (4 - 1 / self.groove_ratio_inner + 2 * g / (1 - g)) / self.ball_diameter_mm
+
     def curvature_sum_outer(self) -> float:
         """Curvature sum of the ball/outer-race contact in 1/mm.
 
@@ -63,12 +84,14 @@ class Bearing:
         """K_p = 2.15e5 sum_rho^-1/2 delta*^-3/2 in N/mm^1.5 (Section 4)."""
         return 2.15e5 * self.curvature_sum_outer() ** -0.5 * delta_star**-1.5
 
-    def hertz_deformation_mm(self, load_n: float, delta_star: float) -> float:
+    def hertz_deformation_mm(self, load_n: float, delta_star: float, race: str = "outer") -> float:
         """Eq. (4): delta_o = 2.79e-4 delta* F^(2/3) sum_rho^(1/3), mm for F in N.
 
-        The paper prints 2.79x10^5; Harris's constant for mm and N is 2.79x10^-4.
+        The paper prints 2.79x10^5; Harris's constant for mm and N is 2.79x10^-4.  ``race = "inner"``
+        uses the inner contact's curvature sum (beyond the paper, for inner-race and ball defects).
         """
-        return 2.79e-4 * delta_star * max(load_n, 0.0) ** (2 / 3) * self.curvature_sum_outer() ** (1 / 3)
+        rho = self.curvature_sum_outer() if race == "outer" else self.curvature_sum_inner()
+        return 2.79e-4 * delta_star * max(load_n, 0.0) ** (2 / 3) * rho ** (1 / 3)
 
     # --- kinematics -----------------------------------------------------------------------------
     def cage_ratio(self, kinematics: str = "standard") -> float:
@@ -82,6 +105,11 @@ class Bearing:
             return (1 - self.ball_diameter_mm / self.outer_diameter_mm) / 2
         raise ValueError(f"unknown kinematics {kinematics!r}")
 
+    def spin_ratio(self) -> float:
+        """Ball spin speed relative to the cage over shaft speed: BSF / f_r = d_m/(2 D_r) (1 - gamma^2)."""
+        g = self.gamma
+        return self.pitch_diameter_mm / (2 * self.ball_diameter_mm) * (1 - g * g)
+
     def fault_frequencies(self, shaft_hz: float, kinematics: str = "standard") -> dict[str, float]:
         """FTF, BPFO, BPFI and BSF in Hz for a shaft (inner ring) frequency in Hz, outer ring fixed.
 
@@ -89,8 +117,7 @@ class Bearing:
         (N f_c and N (f_r - f_c)); the ball spin frequency has no paper counterpart and is standard.
         """
         ftf = self.cage_ratio(kinematics) * shaft_hz
-        g = self.gamma
-        bsf = self.pitch_diameter_mm / (2 * self.ball_diameter_mm) * (1 - g * g) * shaft_hz
+        bsf = self.spin_ratio() * shaft_hz
         return {
             "ftf_hz": ftf,
             "bpfo_hz": self.n_balls * ftf,

@@ -17,11 +17,32 @@ from typing import Any
 
 from .errors import ConfigError
 
-FAULT_TYPES = ("none", "outer_race")
-"""Values of ``fault.type`` the model supports."""
+DEFECT_KINDS = ("outer_race", "inner_race", "ball")
+"""Single defects; ``fault.type`` is ``"none"``, one of these, or several joined by ``+``."""
 
-CLASSES = ("normal", "outer_race", "inner_race", "ball")
-"""Class names of the ``label`` dataset; ``fault.type = "none"`` is class ``normal``."""
+FAULT_TYPES = ("none",) + DEFECT_KINDS
+"""The single-class values of ``fault.type`` (combinations such as ``"outer_race+ball"`` are valid too)."""
+
+CLASSES = ("normal", "outer_race", "inner_race", "ball", "compound")
+"""Class names of the ``label`` dataset; ``fault.type = "none"`` is ``normal``, two or more defects are
+``compound`` (the record's ``fault_type`` column names them)."""
+
+
+def parse_fault_type(value: str) -> tuple[str, ...]:
+    """``"outer_race+ball"`` -> ("outer_race", "ball"); ``"none"`` -> (); ConfigError if invalid."""
+    if value == "none":
+        return ()
+    parts = tuple(value.split("+"))
+    bad = [p for p in parts if p not in DEFECT_KINDS]
+    if bad or len(set(parts)) != len(parts):
+        raise ConfigError(f"fault.type: {value!r} is not 'none', one of {', '.join(map(repr, DEFECT_KINDS))}, "
+                          "or distinct ones joined by '+'")
+    return parts
+
+
+def class_of(fault_type: str) -> str:
+    parts = parse_fault_type(fault_type)
+    return "normal" if not parts else parts[0] if len(parts) == 1 else "compound"
 
 PRESET_NAMES = ("paper-6205", "cwru-6205-2rs", "cwru-6203-2rs")
 
@@ -70,6 +91,8 @@ class Param:
                 raise ConfigError(f"{self.key}: expected a string, got {value!r}")
             if self.choices and value not in self.choices:
                 raise ConfigError(f"{self.key}: {value!r} is not {self.range_text()}")
+            if self.key == "fault.type":
+                parse_fault_type(value)
             return value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{self.key}: expected a number, got {value!r}")
@@ -115,13 +138,26 @@ PARAMS: tuple[Param, ...] = (
     _p("operating", "radial_load_n", "float", 500.0, "N", "external radial load F_y (along +y, the load zone)",
        low=0, high=1e6),
     _p("operating", "lateral_load_n", "float", 0.0, "N", "external lateral load F_x", low=-1e6, high=1e6),
+    _p("operating", "speed_profile", "str", "constant", "", "shaft speed over time: 'constant', 'ramp' "
+       "(linear from speed_rpm to speed_end_rpm) or 'sine' (speed_rpm +/- fluctuation)",
+       choices=("constant", "ramp", "sine")),
+    _p("operating", "speed_end_rpm", "float", None, "rpm", "ramp end speed (speed_profile = 'ramp')",
+       low=0, low_open=True, high=60000, optional=True),
+    _p("operating", "fluctuation_percent", "float", 0.0, "%", "sine speed fluctuation amplitude",
+       low=0, high=50),
+    _p("operating", "fluctuation_hz", "float", 1.0, "Hz", "sine speed fluctuation frequency", low=0, high=1000),
     # fault
-    _p("fault", "type", "str", "none", "", "fault class", column="fault_type", choices=FAULT_TYPES),
+    _p("fault", "type", "str", "none", "", "'none', 'outer_race', 'inner_race', 'ball', or several defects "
+       "joined by '+' (e.g. 'outer_race+ball')", column="fault_type"),
     _p("fault", "size_mm", "float", 0.0, "mm", "defect width L along the race (0 for a healthy bearing)",
        column="defect_size_mm", low=0, high=100),
+    _p("fault", "depth_mm", "float", 0.28, "mm", "defect depth: the ball cannot drop deeper than the pit "
+       "(CWRU's EDM pits are 0.28 mm deep)", column="defect_depth_mm", low=0, low_open=True, high=10),
     _p("fault", "position_deg", "float", 0.0, "deg",
-       "outer-race defect centre, measured from the load-zone centre (+y) in the cage's direction",
-       column="defect_position_deg", low=-360, high=360),
+       "outer-race defect centre from the load-zone centre (+y) in the cage's direction (CWRU @6 = 0, "
+       "@3 = 90, @12 = 180); inner-race defect's angle at t = 0", column="defect_position_deg",
+       low=-360, high=360),
+    _p("fault", "ball_index", "int", 0, "", "which ball carries a ball defect", low=0, high=63),
     # model
     _p("model", "deformation", "bool", True, "", "include the contact-deformation terms delta_o (Eqs. 4-8, 18)"),
     _p("model", "kinematics", "str", "paper", "", "cage speed: 'paper' = Eq. 20 with R_o = D_o/2, "
@@ -135,21 +171,43 @@ PARAMS: tuple[Param, ...] = (
     _p("model", "friction_coefficient", "float", 0.1, "", "ball/outer-race friction factor mu (Eq. 26)",
        low=0, high=1),
     _p("model", "clearance_um", "float", 6.0, "um", "radial clearance C_r (Eq. 24); 6 um = half the "
-       "middle of ISO 5753 group CN for a 25 mm bore", low=0, high=1000),
+       "middle of ISO 5753 group CN for a 25 mm bore; negative: preload (interference)", low=-50, high=1000),
     _p("model", "contact_stiffness", "float", None, "N/mm^1.5", "Hertz constant K_p (Eq. 25); unset: "
        "2.15e5 sum_rho^-1/2 delta*^-3/2 from the preset", low=0, low_open=True, high=1e12, optional=True),
     _p("model", "contact_exponent", "float", 1.5, "", "Hertz exponent n (Eq. 25)", low=1, high=2),
     _p("model", "delta_star", "float", 0.1, "", "dimensionless contact deformation delta* (Eq. 4)",
        low=0, low_open=True, high=10),
     _p("model", "gravity", "bool", True, "", "include the weight m g along +y (Eq. 21)"),
+    _p("model", "slip_percent", "float", 0.0, "%", "random jitter of each ball's angular position, as a "
+       "percentage of the ball spacing, redrawn every cage revolution (real bearings slip 1-2%)",
+       low=0, high=10),
     _p("model", "settle_s", "float", 0.05, "s", "simulated time discarded before the record starts",
        low=0, high=100),
+    # transfer path: housing and sensor resonance (Sawalhi & Randall 2008)
+    _p("transfer", "housing", "bool", False, "", "add a housing DOF (x, y) and a sensor resonator; off: the "
+       "paper's 2-DOF model with the outer ring fixed and the inner ring's acceleration as the signal"),
+    _p("transfer", "housing_mass_kg", "float", 6.0, "kg", "housing (pedestal) mass", low=0, low_open=True,
+       high=1e5),
+    _p("transfer", "housing_stiffness_n_per_m", "float", 1.5e7, "N/m", "housing support stiffness",
+       low=0, low_open=True, high=1e12),
+    _p("transfer", "housing_damping_ns_per_m", "float", 2200.0, "N s/m", "housing support damping",
+       low=0, high=1e8),
+    _p("transfer", "resonance_hz", "float", 3400.0, "Hz", "sensor-path resonance (a 1 kg resonator on the "
+       "housing whose acceleration is the signal)", low=0, low_open=True, high=1e6),
+    _p("transfer", "resonance_damping_ratio", "float", 0.06, "", "damping ratio of the sensor resonance",
+       low=0, low_open=True, high=1),
     # signal
     _p("signal", "duration_s", "float", 1.0, "s", "record length", low=0, low_open=True, high=3600),
     _p("signal", "fs_hz", "float", 12000.0, "Hz", "output sample rate (anti-alias filtered)",
        low=0, low_open=True, high=1e7),
     _p("signal", "snr_db", "float", None, "dB", "additive white Gaussian noise; unset: no noise",
        low=-60, high=200, optional=True),
+    _p("signal", "noise_rms", "float", 0.0, "m/s^2", "additive white Gaussian noise of a fixed RMS (a sensor "
+       "floor, the same for every class; added after snr_db's noise)", low=0, high=1e6),
+    _p("signal", "background_file", "str", None, "", "a recorded healthy signal (.npz with 'signal' and "
+       "'fs_hz', or a faultgen .h5) into which the simulated response is mixed", optional=True),
+    _p("signal", "background_scale", "float", 1.0, "", "factor converting the background to m/s^2 "
+       "(9.80665 for a record in g)", low=0, high=1e6),
 )
 
 BY_KEY: dict[str, Param] = {p.key: p for p in PARAMS}

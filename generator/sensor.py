@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from fractions import Fraction
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from scipy import signal as sps
@@ -34,10 +36,72 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float, axis: int = -1) -> np.n
     return CubicSpline(t_in, y, axis=axis)(t_out)
 
 
-def add_noise(x: np.ndarray, snr_db: float | None, rng: np.random.Generator) -> np.ndarray:
-    """Add white Gaussian noise to each channel (row) of ``x`` at ``snr_db`` relative to its power."""
-    if snr_db is None:
-        return x
-    power = np.mean(x**2, axis=-1, keepdims=True)
-    sigma = np.sqrt(power / 10 ** (snr_db / 10))
-    return x + sigma * rng.standard_normal(x.shape)
+def add_noise(x: np.ndarray, snr_db: float | None, rng: np.random.Generator, noise_rms: float = 0.0) -> np.ndarray:
+    """Add white Gaussian noise to each channel (row) of ``x``: at ``snr_db`` relative to the channel's
+    mean-square value (if set), then a fixed ``noise_rms`` floor (if > 0)."""
+    if snr_db is not None:
+        power = np.mean(x**2, axis=-1, keepdims=True)
+        x = x + np.sqrt(power / 10 ** (snr_db / 10)) * rng.standard_normal(x.shape)
+    if noise_rms > 0:
+        x = x + noise_rms * rng.standard_normal(x.shape)
+    return x
+
+
+@lru_cache(maxsize=8)
+def _load_background(path: str, mtime: float) -> tuple[np.ndarray, float]:
+    from .errors import ConfigError
+
+    key = "signal.background_file"
+    p = Path(path)
+    try:
+        if p.suffix == ".npz":
+            with np.load(p) as z:
+                if "signal" not in z or "fs_hz" not in z:
+                    raise ConfigError(f"{key}: {path} needs arrays 'signal' and 'fs_hz' (has {sorted(z.files)})")
+                data, fs = np.asarray(z["signal"], dtype=float), float(z["fs_hz"])
+        elif p.suffix in (".h5", ".hdf5"):
+            from .shards import read_records
+
+            rec = read_records(p)
+            data, fs = np.asarray(rec["signal"][0], dtype=float), rec["fs_hz"]
+        else:
+            raise ConfigError(f"{key}: {path} is neither .npz nor a faultgen .h5 file")
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{key}: cannot read {path} ({exc})") from None
+    if data.ndim == 1:
+        data = data[None, :]
+    if data.ndim != 2 or not np.all(np.isfinite(data)):
+        raise ConfigError(f"{key}: {path} must hold a finite 1-D [n] or 2-D [channels, n] signal, "
+                          f"got shape {data.shape}")
+    return data, fs
+
+
+def load_background(path: str, fs_hz: float, channels: int, length: int) -> np.ndarray:
+    """A background recording checked against the record: same rate, 1 or ``channels`` rows, long enough."""
+    from .errors import ConfigError
+
+    key = "signal.background_file"
+    try:
+        mtime = Path(path).stat().st_mtime
+    except OSError:
+        raise ConfigError(f"{key}: no such file {path}") from None
+    data, fs = _load_background(str(path), mtime)
+    if abs(fs - fs_hz) > 1e-9 * fs_hz:
+        raise ConfigError(f"{key}: {path} is sampled at {fs:g} Hz, not signal.fs_hz = {fs_hz:g} Hz "
+                          "(resample it first)")
+    if data.shape[0] not in (1, channels):
+        raise ConfigError(f"{key}: {path} has {data.shape[0]} channels; expected 1 or {channels}")
+    if data.shape[1] < length:
+        raise ConfigError(f"{key}: {path} has {data.shape[1]} samples, shorter than the record's {length}")
+    return data
+
+
+def background_segment(path: str, scale: float, fs_hz: float, shape: tuple[int, int],
+                       rng: np.random.Generator) -> np.ndarray:
+    """A random stretch of the background (same for every channel if it has one row), times ``scale``."""
+    data = load_background(path, fs_hz, shape[0], shape[1])
+    start = int(rng.integers(0, data.shape[1] - shape[1] + 1))
+    seg = data[:, start:start + shape[1]] * scale
+    return np.broadcast_to(seg, shape)

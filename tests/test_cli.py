@@ -37,7 +37,7 @@ def test_output_follows_the_data_contract(simulated):
         sig = f["signal"]
         assert sig.dtype == np.float32 and sig.shape == (1, 2, 1200)
         assert json.loads(sig.attrs["channels"]) == ["x", "y"]
-        assert json.loads(f["label"].attrs["classes"]) == ["normal", "outer_race", "inner_race", "ball"]
+        assert json.loads(f["label"].attrs["classes"]) == ["normal", "outer_race", "inner_race", "ball", "compound"]
         assert f["label"][0] == 1
         params = f["params"]
         for col in ("speed_rpm", "radial_load_n", "defect_size_mm", "seed", "bpfo_hz", "bpfi_hz", "bsf_hz",
@@ -85,7 +85,7 @@ BAD = [
     ("dt too large", ["simulate", "{good}", "--set", "model.dt_s=5e-4"], "model.dt_s = 0.0005 s is too large to be stable"),
     ("healthy with a defect", ["simulate", "{good}", "--set", "fault.type=\"none\""],
      "fault.size_mm = 0.2 mm given for a healthy bearing"),
-    ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not one of"),
+    ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not 'none', one of"),
     ("unknown section", ["simulate", "{unknown_section}"], "operatin: unknown section in"),
 ]
 

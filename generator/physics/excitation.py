@@ -90,3 +90,66 @@ def impact_force_eq15(ball_mass_kg: float, cage_rad_s: float, size_m: float, bal
     dt = 2 * (size_m / (2 * ro)) / cage_rad_s
     cos_eta = math.sqrt(rr**2 - ((delta_o_m + ro) * size_m / (2 * ro)) ** 2) / rr
     return ball_mass_kg * v_r / (dt * cos_eta)
+
+
+# --- beyond the paper: inner-race and ball defects -------------------------------------------------
+#
+# The paper's Eq. (3) is the ball's drop onto the leading edge of a pit in a concave race:
+# h = [R_r - sqrt(R_r^2 - c^2)] - [R_o - sqrt(R_o^2 - c^2)] with c = R_o sin(theta) half the chord the
+# ball spans.  The same contact geometry gives the other defects (cf. Sawalhi & Randall, MSSP 22 (2008)
+# 1924-1951, and Niu et al., MSSP 138 (2020) 106553, who model the pit as a loss of contact of this depth):
+#
+# * inner race: the race is convex, so its sag adds to the ball's: h = sag(R_r) + sag(R_i), with
+#   c = R_i sin(theta), theta the angle past the pit's leading edge seen from the bearing centre, and the
+#   pit turning with the shaft;
+# * ball: the pit is on the ball and turns with its spin; it meets the outer race (concave, sign -) and
+#   the inner race (convex, sign +) once each per spin revolution, c = R_r sin(psi) with psi the spin
+#   angle past the pit's leading edge.
+#
+# sigma = +1 for a concave race (outer), -1 for a convex one (inner).  Every drop is limited by the pit's
+# depth (the ball cannot fall deeper than the pit's floor).
+
+
+def sag(radius: float, c: float) -> float:
+    """Sagitta of a circle of ``radius`` over a half-chord ``c``."""
+    return radius - math.sqrt(max(radius * radius - c * c, 0.0))
+
+
+def pit_drop(c: float, ball_radius_m: float, race_radius_m: float, sigma: float) -> float:
+    """Drop of the ball centre over a half-chord ``c`` of a pit: sag(R_r) - sigma sag(R_race)."""
+    return sag(ball_radius_m, c) - sigma * sag(race_radius_m, c)
+
+
+def defect_profile(angle: float, half_angle: float, body_radius_m: float, ball_radius_m: float,
+                   race_radius_m: float, sigma: float, delta_m: float, depth_m: float) -> float:
+    """H for a ball ``angle`` past a pit's leading edge (mirrored climb-out, depth-limited).
+
+    ``body_radius_m`` is the radius of the body carrying the pit (the race for race defects, the ball
+    for a ball defect): the half-chord is body_radius sin(angle).  For an outer-race pit
+    (body = race, sigma = +1) this is Eq. (8) with the mirrored climb-out.
+    """
+    if angle < 0.0 or angle > 2 * half_angle:
+        return 0.0
+    t = min(angle, 2 * half_angle - angle)
+    h = pit_drop(body_radius_m * math.sin(t), ball_radius_m, race_radius_m, sigma) + delta_m / math.cos(t)
+    return min(h, depth_m)
+
+
+def impact_force_impulse(ball_mass_kg: float, rate_rad_s: float, half_angle: float, body_radius_m: float,
+                         ball_radius_m: float, race_radius_m: float, sigma: float, delta_m: float,
+                         size_m: float) -> float:
+    """The impulse theorem of Eqs. (10)-(15) for any pit: F_s = m_b v_r / (Delta t cos eta).
+
+    v_r is the rate of change of the (rigid plus deformation) drop as the ball reaches the far edge
+    (angle -> phi), Delta t = 2 phi / rate the time over the pit, and eta (Eq. 12) the angle of the
+    edge's normal to the radial line.  For an outer-race pit this is Eq. (15).
+    """
+    t = half_angle
+    c = body_radius_m * math.sin(t)
+    dc = body_radius_m * math.cos(t)
+    dh = (c / math.sqrt(ball_radius_m**2 - c * c) - sigma * c / math.sqrt(race_radius_m**2 - c * c)) * dc
+    dh += delta_m * math.sin(t) / math.cos(t) ** 2
+    v_r = abs(rate_rad_s) * dh
+    dt = 2 * half_angle / abs(rate_rad_s)
+    cos_eta = math.sqrt(max(ball_radius_m**2 - (size_m / 2 + delta_m * math.sin(half_angle)) ** 2, 1e-30)) / ball_radius_m
+    return ball_mass_kg * v_r / (dt * cos_eta)
