@@ -16,6 +16,11 @@ from . import __version__
 COMMANDS = {
     "simulate": "simulate",
     "keys": "keys",
+    "sweep": "sweep",
+    "inspect": "inspect",
+    "cwru": "cwru",
+    "train": "train",
+    "evaluate": "evaluate",
 }
 
 

@@ -1,0 +1,154 @@
+"""``faultgen inspect PATH [--verify] [--plot FILE.png]``: summarise (and check) a shard or a corpus folder."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "summarise a shard or corpus: records per class and parameter value, rate, length, size, failures"
+MAX_VALUES = 12  # more distinct values than this are summarised as a range
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", help="a corpus folder (with manifest.json) or one .h5 file")
+    p.add_argument("--verify", action="store_true",
+                   help="check every shard's sha256 and record count against the manifest (exit 1 on a problem)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw class balance and parameter coverage")
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000
+    return str(n)
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _values_line(counts) -> str:
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in counts)
+    if len(counts) > MAX_VALUES:
+        if numeric:
+            return f"{_fmt(min(counts))} to {_fmt(max(counts))} ({len(counts)} distinct values)"
+        return f"{len(counts)} distinct values"
+    keys = sorted(counts) if numeric else sorted(counts, key=str)
+    return ", ".join(f"{_fmt(k)}: {counts[k]}" for k in keys)
+
+
+def report(summary) -> list[str]:
+    doc = summary.manifest
+    lines = []
+    if summary.kind == "corpus":
+        state = "" if doc is None else (" (complete)" if doc.get("complete") else " (INCOMPLETE)")
+        lines.append(f"{summary.path}: corpus of {summary.n_records} records in {summary.n_files} shards{state}, "
+                     f"{_size(summary.bytes)} on disk")
+        if doc is not None:
+            lines.append(f"  name {doc.get('name')}, generator {doc.get('generator_version')}, config_sha256 "
+                         f"{str(doc.get('config_sha256'))[:16]}..., root seed {doc.get('config', {}).get('seed')}")
+            lines.append(f"  planned: {doc.get('records_planned')} records in {doc.get('shards_planned')} shards "
+                         f"of {doc.get('shard_size')}")
+        else:
+            lines.append("  no manifest.json: summarising every .h5 file in the folder")
+    else:
+        lines.append(f"{summary.path}: {summary.n_records} records, {_size(summary.bytes)}")
+    for fs in sorted(summary.fs_hz):
+        for channels in sorted(summary.channels):
+            for shape in sorted(summary.shapes):
+                lines.append(f"  signal: {shape[0]} channels ({', '.join(channels)}) x {shape[1]} samples at "
+                             f"{fs:g} Hz ({shape[1] / fs:g} s)")
+    if len(summary.fs_hz) > 1 or len(summary.shapes) > 1:
+        lines.append("  WARNING: the files do not share one sample rate and length")
+    lines.append("  records per class:")
+    width = max((len(c) for c in summary.classes), default=0)
+    for name, n in sorted(summary.classes.items(), key=lambda kv: -kv[1]):
+        lines.append(f"    {name:<{width}}  {n}")
+    varying = summary.varying()
+    if varying:
+        lines.append("  records per parameter value:")
+        for column, counts in varying.items():
+            unit = summary.units.get(column, "")
+            lines.append(f"    {column}{f' [{unit}]' if unit else ''}: {_values_line(counts)}")
+    if doc is not None:
+        failed, skipped = doc.get("failed", []), doc.get("skipped", [])
+        lines.append(f"  failed records: {len(failed) or 'none'}")
+        for fail in failed[:10]:
+            lines.append(f"    record {fail['record_index']}: {fail['reason']}")
+        if len(failed) > 10:
+            lines.append(f"    ... {len(failed) - 10} more in manifest.json")
+        lines.append(f"  skipped points: {len(skipped) or 'none'}")
+        for skip in skipped[:5]:
+            lines.append(f"    point {skip['point']}: {skip['reason']}")
+        if len(skipped) > 5:
+            lines.append(f"    ... {len(skipped) - 5} more in manifest.json")
+    for bad in summary.unreadable:
+        lines.append(f"  unreadable: {bad}")
+    return lines
+
+
+def coverage_figure(summary):
+    """Class balance and one bar chart (or histogram) of record counts per swept parameter."""
+    from ..plots import _pyplot
+
+    plt = _pyplot()
+    varying = summary.varying()
+    n = 1 + len(varying)
+    cols = min(n, 3)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    flat = axes.ravel()
+    names = list(summary.classes)
+    flat[0].bar(names, [summary.classes[c] for c in names], color="tab:blue")
+    flat[0].set_title("records per class")
+    flat[0].tick_params(axis="x", rotation=20)
+    for ax, (column, counts) in zip(flat[1:], varying.items()):
+        unit = summary.units.get(column, "")
+        numeric = all(isinstance(v, (int, float)) for v in counts)
+        if numeric and len(counts) > MAX_VALUES:
+            ax.hist(summary.columns[column], bins=20, color="tab:green")
+        else:
+            keys = sorted(counts) if numeric else sorted(counts, key=str)
+            ax.bar([_fmt(k) for k in keys], [counts[k] for k in keys], color="tab:green")
+            ax.tick_params(axis="x", rotation=30)
+        ax.set_title(f"{column}{f' [{unit}]' if unit else ''}")
+        ax.set_ylabel("records")
+    for ax in flat[n:]:
+        ax.axis("off")
+    fig.suptitle(f"{summary.path.name}: {summary.n_records} records")
+    fig.tight_layout()
+    return fig
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..manifest import MANIFEST, summarize, verify
+
+    path = Path(args.path)
+    summary = summarize(path)
+    for line in report(summary):
+        print(line)
+    if args.plot:
+        from ..plots import save_figure
+
+        save_figure(coverage_figure(summary), args.plot)
+        print(f"  wrote {args.plot}")
+    if not args.verify:
+        return 1 if summary.unreadable else 0
+    if path.is_dir():
+        problems = verify(path)
+        ok = f"verify: OK ({summary.n_files} shards, {summary.n_records} records match {MANIFEST})"
+    elif (path.parent / MANIFEST).is_file():
+        problems = [p for p in verify(path.parent) if p.split()[1] == path.name]
+        ok = f"verify: OK ({path.name} matches {path.parent / MANIFEST})"
+    else:
+        problems = []
+        ok = f"verify: OK ({path.name} reads; no {MANIFEST} beside it to check its checksum against)"
+    for problem in problems:
+        print(f"verify: {problem}")
+    if problems:
+        print(f"verify: FAILED ({len(problems)} problem{'s' * (len(problems) > 1)})")
+        return 1
+    print(ok)
+    return 0

@@ -1,0 +1,52 @@
+"""``faultgen sweep CONFIG [--out DIR] [--jobs N] [--backend loky|dask] [--scheduler ADDRESS] ...``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "simulate a corpus of HDF5 shards from a sweep config (parallel, deterministic, resumable)"
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="sweep TOML config ([static] and [sweep] tables; see configs/smoke.toml)")
+    p.add_argument("--out", metavar="DIR", help="corpus folder (default: datasets/<name>/, name from the config)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="worker processes (default 1: serial, in this process; -1: one per core)")
+    p.add_argument("--backend", choices=("loky", "dask"), default=None,
+                   help="loky worker processes (default) or Dask distributed")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler, e.g. tcp://host:8786 (implies --backend dask; without it, dask starts "
+                        "a local cluster of --jobs processes)")
+    p.add_argument("--shard-size", type=int, metavar="K", help="records per shard (overrides shard_size)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace a corpus of a different config in DIR (default: refuse)")
+    p.add_argument("--on-error", choices=("fail", "skip"), default="fail",
+                   help="a failed record stops the sweep (fail, default) or is left out (skip); "
+                        "either way it is listed in the manifest and the exit code is 1")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..errors import ConfigError
+    from ..sweep import load_spec, run_sweep
+
+    backend = args.backend or ("dask" if args.scheduler else "loky")
+    if args.scheduler and backend != "dask":
+        raise ConfigError("--scheduler needs --backend dask")
+    spec = load_spec(args.config).with_shard_size(args.shard_size)
+    out = Path(args.out) if args.out else Path("datasets") / spec.name
+    res = run_sweep(spec, out, jobs=args.jobs, backend=backend, scheduler=args.scheduler,
+                    overwrite=args.overwrite, on_error=args.on_error, progress=not args.quiet)
+    if not args.quiet:
+        resumed = f", resumed with {res.resumed_from} shards done" if res.resumed_from else ""
+        print(f"{out}: {res.n_records} of {res.n_planned} records in {res.shards_done} of {res.n_shards} "
+              f"shards ({res.n_failed} failed, {res.n_skipped} points skipped{resumed}); "
+              f"{res.wall_s:.1f} s, simulation {res.sim_s:.1f} s, writing {res.write_s:.2f} s")
+    if res.n_failed:
+        print(f"faultgen: {res.n_failed} record(s) failed; reasons in {out / 'manifest.json'}", file=sys.stderr)
+    if not res.complete:
+        print("faultgen: the sweep stopped before the end; rerun the same command to resume", file=sys.stderr)
+    return 1 if res.n_failed or not res.complete else 0

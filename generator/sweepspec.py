@@ -1,0 +1,412 @@
+"""Sweep configs: a TOML file of static and swept registry keys -> a checked :class:`SweepSpec`.
+
+Layout of a sweep config (every key and value is checked against :mod:`generator.params`)::
+
+    name = "smoke"          # corpus name: default output folder datasets/<name>/
+    seed = 0                # root seed of every record's generator
+    repeats = 1             # records per point, each with its own seed
+    shard_size = 32         # records per HDF5 shard
+    on_invalid = "error"    # or "skip": impossible points are skipped and listed in the manifest
+    records = 100           # random draws per grid point (only with random draws)
+
+    [static]                # one value per key, section tables or dotted keys
+    signal.fs_hz = 12000
+
+    [sweep]                 # the axes, crossed with each other (first axis varies slowest)
+    operating.speed_rpm = [1730, 1750, 1797]                 # a list
+    operating.radial_load_n = {start = 0, stop = 1500, num = 4}  # a range (log = true: geometric)
+    signal.snr_db = {uniform = [0, 30]}                      # a random draw (also loguniform, choice)
+    fault.type = {all = true, exclude = ["none"]}            # every registry value of a choice key
+
+    [sweep.zip]             # linked keys: vary together, element by element (one axis)
+    [[sweep.cases]]         # sub-grids, each crossed with the shared axes, concatenated in order;
+                            # a case may set its own repeats and records
+
+A spec's normalised JSON (:func:`config_json`, hashed by :func:`config_sha256`) is what the manifest
+and every shard store; equal configs written differently (dotted keys or tables, 1750 or 1750.0) hash
+the same.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+from .config import read_toml
+from .errors import ConfigError
+from .params import BY_KEY, SECTIONS, Param, lookup
+
+DEFAULT_SHARD_SIZE = 32
+TOP_KEYS = ("name", "description", "seed", "repeats", "records", "shard_size", "on_invalid", "static", "sweep")
+DRAW_KINDS = ("uniform", "loguniform", "choice")
+SPEC_WORDS = {"start", "stop", "num", "log", "all", "exclude", *DRAW_KINDS}
+NOT_SWEEPABLE = {
+    "seed": "each record's seed is derived from the top-level `seed` and the record's index",
+    "signal.fs_hz": "every record of a corpus has the same sample rate and length; set it in [static]",
+    "signal.duration_s": "every record of a corpus has the same sample rate and length; set it in [static]",
+}
+
+
+# ---------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Axis:
+    """A grid axis: ``values[j]`` gives one value per key (several keys for a ``zip`` group)."""
+
+    keys: tuple[str, ...]
+    values: tuple[tuple[Any, ...], ...]
+
+    def to_json(self) -> dict:
+        return {"keys": list(self.keys), "values": [list(v) for v in self.values]}
+
+
+@dataclass(frozen=True)
+class Draw:
+    """A random draw of one key: ``uniform``/``loguniform`` over [a, b] or ``choice`` of a list."""
+
+    key: str
+    kind: str
+    args: tuple[Any, ...]
+
+    def sample(self, rng: np.random.Generator) -> Any:
+        if self.kind == "uniform":
+            return float(rng.uniform(self.args[0], self.args[1]))
+        if self.kind == "loguniform":
+            return float(math.exp(rng.uniform(math.log(self.args[0]), math.log(self.args[1]))))
+        return self.args[int(rng.integers(len(self.args)))]
+
+    def to_json(self) -> dict:
+        return {"key": self.key, self.kind: list(self.args)}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One sub-grid: the product of ``axes``, ``records`` random draws per grid point (when there are
+    draws), ``repeats`` records per point.  A sweep without ``cases`` has exactly one."""
+
+    axes: tuple[Axis, ...]
+    draws: tuple[Draw, ...]
+    repeats: int
+    records: int
+
+    @property
+    def n_points(self) -> int:
+        return math.prod(len(a.values) for a in self.axes) * self.records
+
+    def to_json(self) -> dict:
+        return {"axes": [a.to_json() for a in self.axes], "draws": [d.to_json() for d in self.draws],
+                "repeats": self.repeats, "records": self.records}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    seed: int
+    shard_size: int
+    on_invalid: str
+    static: dict[str, Any]
+    cases: tuple[Case, ...]
+    description: str = ""
+
+    @property
+    def swept_keys(self) -> tuple[str, ...]:
+        keys: dict[str, None] = {}
+        for case in self.cases:
+            for axis in case.axes:
+                keys.update(dict.fromkeys(axis.keys))
+            keys.update(dict.fromkeys(d.key for d in case.draws))
+        return tuple(keys)
+
+    def to_json(self) -> dict:
+        """The normalised config (what is hashed and stored in the manifest and in every shard)."""
+        return {"name": self.name, "seed": self.seed, "shard_size": self.shard_size,
+                "on_invalid": self.on_invalid, "static": dict(sorted(self.static.items())),
+                "cases": [c.to_json() for c in self.cases]}
+
+    def with_shard_size(self, shard_size: int | None) -> "SweepSpec":
+        if shard_size is None:
+            return self
+        _check_count("shard_size", shard_size, low=1)
+        return SweepSpec(self.name, self.seed, shard_size, self.on_invalid, self.static, self.cases,
+                         self.description)
+
+
+def _check_count(where: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{where}: expected an integer >= {low}, got {value!r}")
+    return value
+
+
+def _choices(param: Param) -> tuple[Any, ...] | None:
+    if param.key == "fault.type":
+        from . import params
+
+        return tuple(params.FAULT_TYPES)  # read at run time: new fault types join `{all = true}` sweeps
+    if param.kind == "bool":
+        return (False, True)
+    return param.choices
+
+
+def _grid_values(key: str, param: Param, value: Any, where: str) -> list[Any]:
+    """The list of values a grid spec stands for (unchecked)."""
+    if isinstance(value, list):
+        if not value:
+            raise ConfigError(f"{where}: empty list of values")
+        return value
+    if not isinstance(value, Mapping):
+        return [value]
+    words = set(value)
+    if "all" in words:
+        choices = _choices(param)
+        if choices is None:
+            raise ConfigError(f"{where}: {{all = true}} needs a key with a fixed set of values")
+        if value["all"] is not True or not words <= {"all", "exclude"}:
+            raise ConfigError(f"{where}: expected {{all = true}} or {{all = true, exclude = [...]}}")
+        exclude = value.get("exclude", [])
+        if not isinstance(exclude, list) or any(x not in choices for x in exclude):
+            raise ConfigError(f"{where}: exclude must be a list of {', '.join(map(repr, choices))}")
+        values = [c for c in choices if c not in exclude]
+        if not values:
+            raise ConfigError(f"{where}: every value is excluded")
+        return values
+    missing = {"start", "stop", "num"} - words
+    if missing or not words <= {"start", "stop", "num", "log"}:
+        raise ConfigError(f"{where}: a range is {{start, stop, num}} (optionally log = true); "
+                          f"got {{{', '.join(sorted(words))}}}")
+    if param.kind not in ("float", "int"):
+        raise ConfigError(f"{where}: a range needs a numeric key")
+    num = _check_count(f"{where}.num", value["num"], low=1)
+    start, stop, log = value["start"], value["stop"], value.get("log", False)
+    for name, v in (("start", start), ("stop", stop)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"{where}.{name}: expected a number, got {v!r}")
+    if log:
+        if start <= 0 or stop <= 0:
+            raise ConfigError(f"{where}: a log range needs start and stop > 0")
+        raw = np.geomspace(start, stop, num)
+    else:
+        raw = np.linspace(start, stop, num)
+    return [round(float(v), 12) for v in raw]
+
+
+def _draw(key: str, param: Param, value: Mapping, where: str) -> Draw:
+    (kind,) = value  # caller checked there is exactly one word
+    args = value[kind]
+    if not isinstance(args, list) or not args:
+        raise ConfigError(f"{where}: {kind} needs a list, e.g. {kind} = [a, b]")
+    if kind == "choice":
+        return Draw(key, kind, tuple(_checked(param, v, where) for v in args))
+    if param.kind != "float":
+        raise ConfigError(f"{where}: {kind} draws need a real-valued key; use choice = [...]")
+    if len(args) != 2:
+        raise ConfigError(f"{where}: {kind} = [low, high] takes two numbers, got {args!r}")
+    low, high = (_checked(param, v, where) for v in args)
+    if not low < high:
+        raise ConfigError(f"{where}: {kind} = [{low:g}, {high:g}] needs low < high")
+    if kind == "loguniform" and low <= 0:
+        raise ConfigError(f"{where}: loguniform needs low > 0, got {low:g}")
+    return Draw(key, kind, (low, high))
+
+
+def _checked(param: Param, value: Any, where: str) -> Any:
+    try:
+        return param.check(value)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+class _Scope:
+    """Axes and draws collected from one [sweep] table or one case, with its own key set."""
+
+    def __init__(self, where: str):
+        self.where = where
+        self.axes: list[Axis] = []
+        self.draws: list[Draw] = []
+        self.keys: set[str] = set()
+
+    def claim(self, key: str, where: str) -> Param:
+        if key in NOT_SWEEPABLE:
+            raise ConfigError(f"{where}: {key} cannot be swept ({NOT_SWEEPABLE[key]})")
+        try:
+            param = lookup(key)
+        except ConfigError as exc:
+            raise ConfigError(f"{self.where}.{exc}") from None
+        if key in self.keys:
+            raise ConfigError(f"{where}: {key} is swept twice")
+        self.keys.add(key)
+        return param
+
+
+def _leaves(table: Mapping, prefix: str) -> Iterator[tuple[str, Any]]:
+    """(dotted key, spec) for every leaf of a table whose sub-tables are registry sections."""
+    for name, value in table.items():
+        key = f"{prefix}.{name}" if prefix else name
+        if isinstance(value, Mapping) and not (set(value) & SPEC_WORDS):
+            if prefix or name not in SECTIONS:
+                lookup(key)  # "unknown key", with a suggestion
+                raise ConfigError(f"{key}: expected a value, a list, a range {{start, stop, num}}, "
+                                  f"{{all = true}} or a random draw, got the table {dict(value)!r}")
+            yield from _leaves(value, key)
+        else:
+            yield key, value
+
+
+def _parse_scope(table: Mapping, where: str, *, extra: tuple[str, ...] = ()) -> tuple[_Scope, dict]:
+    """Parse axes/draws/zip groups of ``table``; returns the scope and the ``extra`` words found."""
+    scope = _Scope(where)
+    found: dict[str, Any] = {}
+    for name, value in table.items():
+        if name in extra:
+            found[name] = value
+        elif name == "zip":
+            groups = value if isinstance(value, list) else [value]
+            for n, group in enumerate(groups):
+                gwhere = f"{where}.zip" + (f"[{n}]" if isinstance(value, list) else "")
+                if not isinstance(group, Mapping):
+                    raise ConfigError(f"{gwhere}: expected a table of equal-length lists")
+                _parse_zip(scope, group, gwhere)
+        else:
+            try:
+                leaves = list(_leaves({name: value}, ""))
+            except ConfigError as exc:
+                raise ConfigError(f"{where}.{exc}") from None
+            for key, spec in leaves:
+                kwhere = f"{where}.{key}"
+                param = scope.claim(key, kwhere)
+                if isinstance(spec, Mapping) and len(set(spec) & set(DRAW_KINDS)) == 1 and len(spec) == 1:
+                    scope.draws.append(_draw(key, param, spec, kwhere))
+                elif isinstance(spec, Mapping) and set(spec) & set(DRAW_KINDS):
+                    raise ConfigError(f"{kwhere}: a random draw is one of {{uniform = [a, b]}}, "
+                                      "{loguniform = [a, b]}, {choice = [...]}")
+                else:
+                    values = _grid_values(key, param, spec, kwhere)
+                    scope.axes.append(Axis((key,), tuple((_checked(param, v, kwhere),) for v in values)))
+    return scope, found
+
+
+def _parse_zip(scope: _Scope, group: Mapping, where: str) -> None:
+    try:
+        leaves = list(_leaves(group, ""))
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.{exc}") from None
+    if len(leaves) < 2:
+        raise ConfigError(f"{where}: a zip group links two or more keys")
+    columns = []
+    for key, spec in leaves:
+        kwhere = f"{where}.{key}"
+        param = scope.claim(key, kwhere)
+        if isinstance(spec, Mapping) and set(spec) & set(DRAW_KINDS):
+            raise ConfigError(f"{kwhere}: random draws cannot be zipped")
+        if not isinstance(spec, (list, Mapping)):
+            raise ConfigError(f"{kwhere}: expected a list of values (a zip group varies its keys together)")
+        columns.append([_checked(param, v, kwhere) for v in _grid_values(key, param, spec, kwhere)])
+    lengths = {len(c) for c in columns}
+    if len(lengths) != 1:
+        sizes = ", ".join(f"{k} {len(c)}" for (k, _), c in zip(leaves, columns))
+        raise ConfigError(f"{where}: zipped lists must have the same length (got {sizes})")
+    scope.axes.append(Axis(tuple(k for k, _ in leaves), tuple(zip(*columns))))
+
+
+def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepSpec:
+    """A sweep config (parsed TOML) -> SweepSpec; ConfigError naming the key on any mistake."""
+    import difflib
+
+    for name in doc:
+        if name not in TOP_KEYS:
+            close = difflib.get_close_matches(name, TOP_KEYS, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            where = " ([static] and [sweep] hold the registry keys)" if not hint and name in SECTIONS else ""
+            raise ConfigError(f"{name}: unknown sweep-config key{hint}{where}")
+    seed = BY_KEY["seed"].check(doc.get("seed", 0))
+    repeats = _check_count("repeats", doc.get("repeats", 1), low=1)
+    records = doc.get("records")
+    shard_size = _check_count("shard_size", doc.get("shard_size", DEFAULT_SHARD_SIZE), low=1)
+    on_invalid = doc.get("on_invalid", "error")
+    if on_invalid not in ("error", "skip"):
+        raise ConfigError(f"on_invalid: expected 'error' or 'skip', got {on_invalid!r}")
+    name = doc.get("name", default_name)
+    if not isinstance(name, str) or not name or "/" in name or name.startswith("."):
+        raise ConfigError(f"name: expected a folder name, got {name!r}")
+
+    static_doc = doc.get("static", {})
+    if not isinstance(static_doc, Mapping):
+        raise ConfigError("static: expected a table")
+    static: dict[str, Any] = {}
+    try:
+        leaves = list(_leaves(static_doc, ""))
+    except ConfigError as exc:
+        raise ConfigError(f"static.{exc}") from None
+    for key, value in leaves:
+        if key == "seed":
+            raise ConfigError("static.seed: the root seed is the top-level `seed`")
+        try:
+            param = lookup(key)
+        except ConfigError as exc:
+            raise ConfigError(f"static.{exc}") from None
+        if isinstance(value, (list, Mapping)):
+            raise ConfigError(f"static.{key}: a static key takes one value; put lists and ranges in [sweep]")
+        static[key] = _checked(param, value, f"static.{key}")
+
+    sweep_doc = doc.get("sweep", {})
+    if not isinstance(sweep_doc, Mapping):
+        raise ConfigError("sweep: expected a table")
+    shared, found = _parse_scope(sweep_doc, "sweep", extra=("cases",))
+    case_docs = found.get("cases", [{}])
+    if not isinstance(case_docs, list) or not case_docs or not all(isinstance(c, Mapping) for c in case_docs):
+        raise ConfigError("sweep.cases: expected [[sweep.cases]] tables")
+    cases = []
+    for n, case_doc in enumerate(case_docs):
+        where = f"sweep.cases[{n}]" if "cases" in found else "sweep"
+        scope, extra = _parse_scope(case_doc, where, extra=("repeats", "records")) if "cases" in found \
+            else (_Scope(where), {})
+        for key in sorted(scope.keys & shared.keys):
+            raise ConfigError(f"{where}.{key}: {key} is swept both in [sweep] and in this case")
+        axes = tuple(shared.axes + scope.axes)
+        draws = tuple(shared.draws + scope.draws)
+        for key in sorted((shared.keys | scope.keys) & set(static)):
+            raise ConfigError(f"static.{key}: {key} is also swept in [sweep]")
+        case_repeats = _check_count(f"{where}.repeats", extra.get("repeats", repeats), low=1)
+        case_records = extra.get("records", records)
+        if draws:
+            if case_records is None:
+                raise ConfigError(f"records: random draws ({', '.join(d.key for d in draws)}) need "
+                                  "`records = N`, the number of draws per grid point")
+            case_records = _check_count(f"{where}.records" if "records" in extra else "records",
+                                        case_records, low=1)
+        elif "records" in extra:
+            raise ConfigError(f"{where}.records: records = N counts random draws, and this case has none "
+                              "(use repeats for several records per point)")
+        cases.append(Case(axes, draws, case_repeats, case_records if draws else 1))
+    if records is not None and not any(c.draws for c in cases):
+        raise ConfigError("records: records = N counts random draws, and [sweep] has none "
+                          "(use repeats for several records per point)")
+    description = doc.get("description", "")
+    return SweepSpec(name, seed, shard_size, on_invalid, static, tuple(cases),
+                     description if isinstance(description, str) else "")
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read a sweep TOML file; errors are one line starting with the file name."""
+    path = Path(path)
+    doc = read_toml(path)
+    try:
+        return parse_spec(doc, default_name=path.stem)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def config_sha256(spec: SweepSpec) -> str:
+    return hashlib.sha256(config_json(spec).encode()).hexdigest()
+
+
+def config_json(spec: SweepSpec) -> str:
+    return json.dumps(spec.to_json(), sort_keys=True, separators=(",", ":"))
+
+
+__all__ = ["Axis", "Draw", "Case", "SweepSpec", "parse_spec", "load_spec", "config_json", "config_sha256"]
