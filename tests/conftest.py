@@ -1,0 +1,30 @@
+"""Shared test helpers: paths, config loading, and making ``tests/naive.py`` importable as ``naive``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS_DIR = Path(__file__).resolve().parent
+REPO_ROOT = TESTS_DIR.parent
+CONFIGS_DIR = REPO_ROOT / "configs"
+
+if str(TESTS_DIR) not in sys.path:
+    sys.path.insert(0, str(TESTS_DIR))
+
+HEALTHY = ("fault.type='none'", "fault.size_mm=0")
+"""Overrides that turn a faulty config into a healthy bearing."""
+
+
+def load_config(name: str, *overrides: str) -> dict:
+    """A resolved config: ``configs/<name>.toml`` with ``--set``-style overrides applied."""
+    from generator import config
+
+    return config.load(CONFIGS_DIR / f"{name}.toml", list(overrides))
+
+
+@pytest.fixture(scope="session")
+def configs_dir() -> Path:
+    return CONFIGS_DIR
