@@ -21,6 +21,7 @@ COMMANDS = {
     "cwru": "cwru",
     "train": "train",
     "evaluate": "evaluate",
+    "compare": "compare",
 }
 
 

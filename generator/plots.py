@@ -56,3 +56,46 @@ def record_figure(signal: np.ndarray, fs_hz: float, channel: str, lines_hz: dict
     ax_e.legend(loc="upper right")
     fig.tight_layout()
     return fig
+
+
+def compare_figure(pair: dict, rep: dict):
+    """Simulated (left) and real (right): time signal, spectrum, envelope spectrum with fault lines."""
+    from scipy import signal as sps
+
+    plt = _pyplot()
+    fs = pair["fs_hz"]
+    fig, axes = plt.subplots(3, 2, figsize=(12, 9))
+    colours = {"BPFO": "tab:red", "BPFI": "tab:green", "2xBSF": "tab:orange"}
+    for col, (key, name_key, lines_key, side) in enumerate(
+            (("sim", "sim_name", "sim_lines", "simulated"), ("real", "real_name", "real_lines", "real"))):
+        x = pair[key]
+        ind = rep[side]
+        n = min(len(x), int(0.1 * fs))
+        ax = axes[0, col]
+        ax.plot(np.arange(n) / fs * 1e3, x[:n], lw=0.5)
+        ax.set_title(f"{side}: {pair[name_key]}", fontsize=9)
+        ax.set_xlabel("time (ms)")
+        ax.set_ylabel("acceleration (m/s$^2$)")
+        ax.text(0.01, 0.97, f"RMS {ind['rms']:.3g}  crest {ind['crest_factor']:.1f}  kurtosis {ind['kurtosis']:.1f}",
+                transform=ax.transAxes, va="top", fontsize=8, bbox=dict(fc="w", alpha=0.8))
+        f, p = sps.welch(x - x.mean(), fs=fs, nperseg=min(len(x), 2048))
+        ax = axes[1, col]
+        ax.semilogy(f, p, lw=0.7)
+        ax.axvspan(2000, 4000, color="0.9")
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("PSD ((m/s$^2$)$^2$/Hz)")
+        fe, a = envelope_spectrum(x, fs, band=(2000, min(4500, 0.45 * fs)))
+        sel = fe <= 600
+        ax = axes[2, col]
+        ax.plot(fe[sel], a[sel], lw=0.7, color="k")
+        for name, colour in colours.items():
+            f0 = pair[lines_key].get(name)
+            if f0:
+                for k in (1, 2, 3):
+                    ax.axvline(k * f0, color=colour, ls="--", lw=0.7, label=f"{name} {f0:.1f} Hz" if k == 1 else None)
+        ax.set_xlim(0, 600)
+        ax.set_xlabel("envelope frequency (Hz), band 2-4.5 kHz")
+        ax.set_ylabel("envelope amplitude (m/s$^2$)")
+        ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,36 @@
+"""``faultgen compare SIM.h5 CWRU_RECORD [--plot FILE.png]``: a simulated and a real record side by side."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+HELP = "compare a simulated record with a real CWRU record (indicators, spectra, envelope spectra)"
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sim", help="faultgen HDF5 file (a simulate output or a sweep shard)")
+    p.add_argument("cwru", help="a CWRU record: official NNN.mat or RPM_FAULT_SIZE_DE12.npz")
+    p.add_argument("--record", type=int, default=0, help="record index in the simulated file (default 0)")
+    p.add_argument("--sim-channel", default="y", help="simulated channel (default y, vertical like CWRU's)")
+    p.add_argument("--channel", default="DE", help="CWRU channel: DE or FE (default DE)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the side-by-side figure")
+    p.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..compare import format_report, load_pair, report
+
+    pair = load_pair(args.sim, args.cwru, args.record, args.sim_channel, args.channel)
+    rep = report(pair)
+    print(format_report(rep))
+    if args.json:
+        from ..shards import atomic_path
+
+        with atomic_path(args.json) as tmp:
+            tmp.write_text(json.dumps(rep, indent=2))
+    if args.plot:
+        from ..plots import compare_figure, save_figure
+
+        save_figure(compare_figure(pair, rep), args.plot)
+    return 0

@@ -1,0 +1,103 @@
+"""Side by side: a simulated record and a real CWRU record (``faultgen compare``).
+
+Both signals are brought to the same rate (the simulated record's) and to m/s^2 (CWRU records are
+taken to be in g, as is common; CWRU does not state the unit).  The comparison reports the condition
+indicators (RMS, peak, crest factor, kurtosis), where the spectral energy lies (the fraction between
+2 and 4 kHz and the spectrum's peak frequency), and the envelope spectrum's strongest line next to the
+kinematic fault frequencies of each record's bearing and speed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import signal as sps
+
+from .analysis import envelope_spectrum, indicators, strongest_peak
+from .bearing import PRESETS
+from .errors import ConfigError
+
+G = 9.80665
+
+
+def _spectrum_summary(x: np.ndarray, fs: float) -> dict[str, float]:
+    f, p = sps.welch(x - x.mean(), fs=fs, nperseg=min(len(x), 4096))
+    total = float(np.sum(p))
+    band = float(np.sum(p[(f >= 2000) & (f <= 4000)]))
+    return {"energy_2_4khz_fraction": band / total if total else float("nan"),
+            "spectrum_peak_hz": float(f[np.argmax(p)])}
+
+
+def _lines(preset: str, speed_rpm: float) -> dict[str, float]:
+    fr = speed_rpm / 60
+    ff = PRESETS[preset].fault_frequencies(fr)
+    return {"shaft": fr, "FTF": ff["ftf_hz"], "BPFO": ff["bpfo_hz"], "BPFI": ff["bpfi_hz"], "2xBSF": 2 * ff["bsf_hz"]}
+
+
+def describe(x: np.ndarray, fs: float, lines: dict[str, float]) -> dict:
+    """Indicators, spectral summary and the strongest envelope line (5-600 Hz) of one signal."""
+    out = indicators(x)
+    out.update(_spectrum_summary(x, fs))
+    f, a = envelope_spectrum(x, fs, band=(2000, min(4500, 0.45 * fs)))
+    peak_hz, _ = strongest_peak(f, a, 5, 600)
+    out["envelope_peak_hz"] = peak_hz
+    out["lines_hz"] = lines
+    return out
+
+
+def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_channel: str = "y",
+              cwru_channel: str = "DE") -> dict:
+    """Load both signals, at the simulated rate, in m/s^2; returns a dict used by :func:`report`/plots."""
+    from .ml import cwru
+    from .shards import read_records
+
+    sim_path, cwru_path = Path(sim_path), Path(cwru_path)
+    try:
+        rec = read_records(sim_path)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{sim_path}: not a readable faultgen file ({exc})") from None
+    if not 0 <= record < rec["shape"][0]:
+        raise ConfigError(f"--record {record}: {sim_path} holds {rec['shape'][0]} records")
+    if sim_channel not in rec["channels"]:
+        raise ConfigError(f"--sim-channel {sim_channel!r}: {sim_path} has channels {rec['channels']}")
+    fs = rec["fs_hz"]
+    sim = np.asarray(rec["signal"][record, rec["channels"].index(sim_channel)], dtype=float)
+    params = {k: (v[record].item() if hasattr(v[record], "item") else v[record]) for k, v in rec["params"].items()}
+    if not cwru_path.is_file():
+        raise ConfigError(f"{cwru_path}: no such CWRU record")
+    meta = cwru.record_for_name(cwru_path.name)
+    if meta is None:
+        raise ConfigError(f"{cwru_path.name}: not a known CWRU record name (e.g. 105.mat, 1797_IR_7_DE12.npz)")
+    real = cwru.load(cwru.CwruFile(cwru_path, meta), cwru.check_channel(cwru_channel), fs).astype(float) * G
+    bearing = "cwru-6205-2rs" if cwru_channel.upper() == "DE" else "cwru-6203-2rs"
+    return {
+        "fs_hz": fs,
+        "sim": sim, "sim_name": f"{sim_path.name}[{record}] {params.get('fault_type')} "
+                                f"{params.get('defect_size_mm', 0):g} mm, {params.get('speed_rpm', 0):g} rpm",
+        "sim_lines": _lines(params["bearing"], params["speed_rpm"]) if params.get("bearing") in PRESETS else {},
+        "real": real, "real_name": f"{cwru_path.name} ({meta.fault_type}, {meta.size_mm:.3f} mm, {cwru_channel})",
+        "real_lines": _lines(bearing, meta.speed_rpm),
+    }
+
+
+def report(pair: dict) -> dict:
+    fs = pair["fs_hz"]
+    return {"fs_hz": fs, "simulated": {"name": pair["sim_name"], **describe(pair["sim"], fs, pair["sim_lines"])},
+            "real": {"name": pair["real_name"], **describe(pair["real"], fs, pair["real_lines"])}}
+
+
+def format_report(rep: dict) -> str:
+    rows = [("rms (m/s^2)", "rms", "{:.3g}"), ("peak (m/s^2)", "peak", "{:.3g}"),
+            ("crest factor", "crest_factor", "{:.2f}"), ("kurtosis", "kurtosis", "{:.2f}"),
+            ("energy 2-4 kHz", "energy_2_4khz_fraction", "{:.2f}"),
+            ("spectrum peak (Hz)", "spectrum_peak_hz", "{:.0f}"),
+            ("envelope peak (Hz)", "envelope_peak_hz", "{:.2f}")]
+    sim, real = rep["simulated"], rep["real"]
+    out = [f"{'':22s}{'simulated':>14s}{'real':>14s}", f"{'':22s}{sim['name'][:40]}", f"{'':22s}{real['name'][:40]}"]
+    for label, key, fmt in rows:
+        out.append(f"{label:22s}{fmt.format(sim[key]):>14s}{fmt.format(real[key]):>14s}")
+    for name in ("BPFO", "BPFI", "2xBSF", "FTF", "shaft"):
+        s, r = sim["lines_hz"].get(name), real["lines_hz"].get(name)
+        out.append(f"{name + ' (Hz)':22s}{'' if s is None else f'{s:.2f}':>14s}{f'{r:.2f}':>14s}")
+    return "\n".join(out)
