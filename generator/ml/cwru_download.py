@@ -1,0 +1,152 @@
+"""Fetching official CWRU ``.mat`` files on request (``faultgen cwru download``), verified, atomically.
+
+Nothing is downloaded unless asked.  Each file goes to a unique temporary name in the target folder,
+is verified, and only then moved to ``<number>.mat``.  Verification: the file loads as a MATLAB file
+and holds the record's drive-end variable (``X<number>_DE_time``, or the file's one ``X..._DE_time``
+variable, see :func:`generator.ml.cwru.mat_key`) with at least ``MIN_SAMPLES`` samples; if the
+registry has a SHA-256 for it the digest must match.  CWRU publishes no checksums and none were
+available here, so every registry entry has ``sha256_mat = None``: what is checked is loadability and
+the variables.  The SHA-256, size and variables of each file fetched are written to
+``cwru_registry.json`` beside the files (merged with an existing one), so a later run or another
+user can compare.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Callable, Iterable
+
+from ..errors import ConfigError
+from ..shards import atomic_path
+from .cwru import REGISTRY, CwruRecord, mat_key
+
+DEFAULT_BASE_URL = "https://engineering.case.edu/sites/default/files"
+"""Where the data center serves ``<number>.mat`` (its download pages link there)."""
+METADATA_FILE = "cwru_registry.json"
+MIN_SAMPLES = 10_000  # about 0.8 s at 12 kHz; real records hold 120 k - 480 k samples
+NOTE = ("CWRU publishes no checksums; sha256 and bytes are those of the files as fetched, recorded so they "
+        "can be compared later. Registry fields come from the CWRU data center tables (see generator/ml/cwru.py).")
+
+
+class VerificationError(Exception):
+    pass
+
+
+def parse_records(specs: Iterable[str] | None) -> list[int]:
+    """Record numbers from ``["105", "106-108", "3001,3002"]``; None or ``["all"]`` gives every registry record."""
+    if not specs or list(specs) == ["all"]:
+        return list(REGISTRY)
+    out: list[int] = []
+    for spec in specs:
+        for part in str(spec).split(","):
+            part = part.strip()
+            if not part:
+                continue
+            try:
+                if "-" in part:
+                    lo, hi = (int(v) for v in part.split("-", 1))
+                    nums = [n for n in REGISTRY if lo <= n <= hi]
+                else:
+                    nums = [int(part)]
+            except ValueError:
+                raise ConfigError(f"--records {part}: not a record number or range") from None
+            for n in nums:
+                if n not in REGISTRY:
+                    raise ConfigError(f"--records {n}: not in the CWRU registry (12 kHz drive-end set, normal 97-100)")
+                if n not in out:
+                    out.append(n)
+    if not out:
+        raise ConfigError("--records: no records selected")
+    return out
+
+
+def verify_mat(path: Path, record: CwruRecord) -> dict:
+    """Check a fetched file; returns what was found (variables, samples, rpm, sha256, bytes)."""
+    from scipy.io import whosmat
+
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    if record.sha256_mat and digest != record.sha256_mat:
+        raise VerificationError(f"sha256 {digest[:12]}... does not match the registry's {record.sha256_mat[:12]}...")
+    try:
+        entries = whosmat(str(path))
+    except Exception as exc:
+        raise VerificationError(f"not a readable .mat file ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+    shapes = {name: [int(v) for v in shape] for name, shape, _ in entries}
+    try:
+        key = mat_key(list(shapes), record.number, "DE")
+    except ConfigError as exc:
+        raise VerificationError(str(exc)) from None
+    if key is None:
+        raise VerificationError(f"no {record.mat_key('DE')} variable (has {', '.join(sorted(shapes)) or 'none'})")
+    n = 1
+    for v in shapes[key]:
+        n *= v
+    if n < MIN_SAMPLES:
+        raise VerificationError(f"{key} has only {n} samples")
+    found = {}
+    for ch in ("DE", "FE", "BA"):
+        k = mat_key(list(shapes), record.number, ch)
+        if k:
+            found[ch] = k
+    return {"file": record.mat_name, "sha256": digest, "bytes": path.stat().st_size, "variables": shapes,
+            "channels": found, "samples": n, "exact_key": key == record.mat_key("DE")}
+
+
+def fetch(url: str, dest: Path, timeout: float) -> None:
+    req = urllib.request.Request(url, headers={"User-Agent": "faultgen"})
+    with urllib.request.urlopen(req, timeout=timeout) as resp, open(dest, "wb") as fh:
+        shutil.copyfileobj(resp, fh, 1 << 20)
+
+
+def download(directory: str | Path, numbers: Iterable[int], base_url: str = DEFAULT_BASE_URL,
+             timeout: float = 60.0, force: bool = False, log: Callable[[str], None] = print) -> dict[int, dict]:
+    """Fetch and verify ``<number>.mat`` for each record into ``directory``; returns {number: result}.
+
+    A result has ``status`` "present" (already there and verified), "fetched" or "failed" (+ ``error``).
+    The metadata JSON is rewritten (atomically) with every verified file.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    base = base_url.rstrip("/")
+    meta_path = directory / METADATA_FILE
+    meta = {"source": base, "note": NOTE, "records": {}}
+    if meta_path.is_file():
+        try:
+            old = json.loads(meta_path.read_text())
+            meta["records"].update(old.get("records", {}))
+        except ValueError:
+            log(f"{METADATA_FILE}: unreadable, rewritten")
+    results: dict[int, dict] = {}
+    for number in numbers:
+        record = REGISTRY[number]
+        dest = directory / record.mat_name
+        url = f"{base}/{record.mat_name}"
+        try:
+            if dest.is_file() and not force:
+                info = verify_mat(dest, record)
+                status = "present"
+            else:
+                with atomic_path(dest) as tmp:
+                    fetch(url, tmp, timeout)
+                    info = verify_mat(tmp, record)
+                status = "fetched"
+        except (urllib.error.URLError, OSError, VerificationError, ValueError) as exc:
+            reason = getattr(exc, "reason", None) if isinstance(exc, urllib.error.URLError) else None
+            msg = f"{exc}" if reason is None or isinstance(exc, urllib.error.HTTPError) else f"{reason}"
+            results[number] = {"status": "failed", "error": msg.splitlines()[0] if msg else type(exc).__name__}
+            log(f"{record.mat_name}: FAILED ({results[number]['error']})")
+            continue
+        entry = {**record.to_dict(), **info, "url": url}
+        meta["records"][str(number)] = entry
+        results[number] = {"status": status, **info}
+        log(f"{record.mat_name}: {status}, {info['bytes']} bytes, {info['samples']} samples, "
+            f"channels {','.join(info['channels'])}, sha256 {info['sha256'][:16]}")
+    meta["records"] = dict(sorted(meta["records"].items(), key=lambda kv: int(kv[0])))
+    with atomic_path(meta_path) as tmp:
+        tmp.write_text(json.dumps(meta, indent=1) + "\n")
+    return results
