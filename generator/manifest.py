@@ -212,6 +212,7 @@ class Summary:
     shapes: set = field(default_factory=set)
     channels: set = field(default_factory=set)
     classes: Counter = field(default_factory=Counter)
+    class_names: list[str] = field(default_factory=list)  # the files' class order
     columns: dict[str, list] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     unreadable: list[str] = field(default_factory=list)
@@ -233,6 +234,7 @@ class Summary:
         self.shapes.add(tuple(meta["shape"][1:]))
         self.channels.add(tuple(meta["channels"]))
         classes = meta["classes"]
+        self.class_names += [c for c in classes if c not in self.class_names]
         self.classes.update(classes[int(i)] for i in meta["label"])
         for name, values in meta["params"].items():
             self.columns.setdefault(name, []).extend(v.item() if hasattr(v, "item") else v for v in values)
@@ -244,7 +246,7 @@ class Summary:
 
         registry = [p.column for p in PARAMS]
         out = {}
-        for name in registry:
+        for name in registry:  # registry order
             if name in SKIP_COLUMNS or name not in self.columns:
                 continue
             counts = Counter(_key(v) for v in self.columns[name])

@@ -53,7 +53,7 @@ def record_seed(root_seed: int, record_index: int) -> int:
 
 
 def describe(point: Mapping[str, Any]) -> str:
-    return ", ".join(f"{k}={v!r}" for k, v in point.items())
+    return ", ".join(f"{k}={v!r}" for k, v in point.items()) or "static keys only"
 
 
 @dataclass
@@ -89,6 +89,17 @@ class Plan:
         return resolve({**self.spec.static, **self.point_of(record_index),
                         "seed": record_seed(self.spec.seed, record_index)})
 
+    def counts(self, key: str) -> dict[Any, int]:
+        """Records per value of ``key`` (swept or static)."""
+        from .params import BY_KEY
+
+        out: dict[Any, int] = {}
+        fixed = self.spec.static.get(key, BY_KEY[key].default)
+        for point, n in zip(self.points, self.repeats):
+            value = point.get(key, fixed)
+            out[value] = out.get(value, 0) + n
+        return out
+
     def shard_range(self, shard_index: int) -> tuple[int, int]:
         k = self.spec.shard_size
         return shard_index * k, min((shard_index + 1) * k, self.n_records)
@@ -117,6 +128,8 @@ def plan(spec: SweepSpec) -> Plan:
     and listed (``on_invalid = "skip"``)."""
     from .simulate import check, prepare  # the physics' input checks
 
+    where = f"{spec.source}: " if spec.source else ""
+
     points, point_ids, repeats, skipped = [], [], [], []
     case_of = [c for c in spec.cases for _ in range(c.n_points)]
     for index, point in enumerate(_points(spec)):
@@ -124,7 +137,7 @@ def plan(spec: SweepSpec) -> Plan:
             check(resolve({**spec.static, **point}))
         except ConfigError as exc:
             if spec.on_invalid == "error":
-                raise ConfigError(f"sweep point {index} ({describe(point)}): {exc} "
+                raise ConfigError(f"{where}sweep point {index} ({describe(point)}): {exc} "
                                   "(on_invalid = \"skip\" skips such points)") from None
             skipped.append({"point": index, "params": point, "reason": str(exc)})
             continue
@@ -132,13 +145,13 @@ def plan(spec: SweepSpec) -> Plan:
         point_ids.append(index)
         repeats.append(case_of[index].repeats)
     if not points:
-        raise ConfigError(f"the sweep has no valid point ({len(skipped)} skipped, e.g. {skipped[0]['reason']})"
-                          if skipped else "the sweep has no point")
+        raise ConfigError(f"{where}the sweep has no valid point ({len(skipped)} skipped, e.g. {skipped[0]['reason']})"
+                          if skipped else f"{where}the sweep has no point")
     cfg = resolve({**spec.static, **points[0]})
     try:  # one full check (static solution, step size, sample rate) before any record is simulated
         prepare(cfg)
     except ConfigError as exc:
-        raise ConfigError(f"sweep point {point_ids[0]} ({describe(points[0])}): {exc}") from None
+        raise ConfigError(f"{where}sweep point {point_ids[0]} ({describe(points[0])}): {exc}") from None
     fs = cfg["signal.fs_hz"]
     return Plan(spec, points, point_ids, repeats, skipped, fs, int(round(cfg["signal.duration_s"] * fs)))
 

@@ -29,6 +29,7 @@ the same.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -113,6 +114,7 @@ class SweepSpec:
     static: dict[str, Any]
     cases: tuple[Case, ...]
     description: str = ""
+    source: str = ""  # the file it was read from, for error messages (not hashed)
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -133,8 +135,7 @@ class SweepSpec:
         if shard_size is None:
             return self
         _check_count("shard_size", shard_size, low=1)
-        return SweepSpec(self.name, self.seed, shard_size, self.on_invalid, self.static, self.cases,
-                         self.description)
+        return dataclasses.replace(self, shard_size=shard_size)
 
 
 def _check_count(where: str, value: Any, low: int) -> int:
@@ -343,8 +344,8 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
     except ConfigError as exc:
         raise ConfigError(f"static.{exc}") from None
     for key, value in leaves:
-        if key == "seed":
-            raise ConfigError("static.seed: the root seed is the top-level `seed`")
+        if key in TOP_KEYS:
+            raise ConfigError(f"static.{key}: {key} is a top-level key; write it before the first [table]")
         try:
             param = lookup(key)
         except ConfigError as exc:
@@ -356,6 +357,9 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
     sweep_doc = doc.get("sweep", {})
     if not isinstance(sweep_doc, Mapping):
         raise ConfigError("sweep: expected a table")
+    for key in sweep_doc:
+        if key in TOP_KEYS and key not in NOT_SWEEPABLE:
+            raise ConfigError(f"sweep.{key}: {key} is a top-level key; write it before the first [table]")
     shared, found = _parse_scope(sweep_doc, "sweep", extra=("cases",))
     case_docs = found.get("cases", [{}])
     if not isinstance(case_docs, list) or not case_docs or not all(isinstance(c, Mapping) for c in case_docs):
@@ -396,7 +400,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     path = Path(path)
     doc = read_toml(path)
     try:
-        return parse_spec(doc, default_name=path.stem)
+        return dataclasses.replace(parse_spec(doc, default_name=path.stem), source=str(path))
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 

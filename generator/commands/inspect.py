@@ -42,7 +42,8 @@ def report(summary) -> list[str]:
     lines = []
     if summary.kind == "corpus":
         state = "" if doc is None else (" (complete)" if doc.get("complete") else " (INCOMPLETE)")
-        lines.append(f"{summary.path}: corpus of {summary.n_records} records in {summary.n_files} shards{state}, "
+        lines.append(f"{summary.path}: corpus of {summary.n_records} records in {summary.n_files} shard"
+                     f"{'s' * (summary.n_files != 1)}{state}, "
                      f"{_size(summary.bytes)} on disk")
         if doc is not None:
             lines.append(f"  name {doc.get('name')}, generator {doc.get('generator_version')}, config_sha256 "
@@ -62,7 +63,8 @@ def report(summary) -> list[str]:
         lines.append("  WARNING: the files do not share one sample rate and length")
     lines.append("  records per class:")
     width = max((len(c) for c in summary.classes), default=0)
-    for name, n in sorted(summary.classes.items(), key=lambda kv: -kv[1]):
+    for name in sorted(summary.classes, key=summary.class_names.index):
+        n = summary.classes[name]
         lines.append(f"    {name:<{width}}  {n}")
     varying = summary.varying()
     if varying:
@@ -98,7 +100,7 @@ def coverage_figure(summary):
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     flat = axes.ravel()
-    names = list(summary.classes)
+    names = sorted(summary.classes, key=summary.class_names.index)
     flat[0].bar(names, [summary.classes[c] for c in names], color="tab:blue")
     flat[0].set_title("records per class")
     flat[0].tick_params(axis="x", rotation=20)

@@ -25,6 +25,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="a failed record stops the sweep (fail, default) or is left out (skip); "
                         "either way it is listed in the manifest and the exit code is 1")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.add_argument("--dry-run", action="store_true", help="plan only: print the record counts and exit")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,6 +39,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--scheduler needs --backend dask")
     spec = load_spec(args.config).with_shard_size(args.shard_size)
     out = Path(args.out) if args.out else Path("datasets") / spec.name
+    if args.dry_run:
+        from ..sweep import plan
+
+        pl = plan(spec)
+        mb = pl.n_records * 2 * pl.length * 4 / 1e6
+        per_type = ", ".join(f"{k} {n}" for k, n in pl.counts("fault.type").items())
+        print(f"{args.config}: {pl.n_records} records ({per_type}) in {pl.n_shards} shards of {spec.shard_size}; "
+              f"{pl.length} samples at {pl.fs_hz:g} Hz; about {mb:.3g} MB; {len(pl.skipped)} points skipped; "
+              f"would write {out}")
+        return 0
     res = run_sweep(spec, out, jobs=args.jobs, backend=backend, scheduler=args.scheduler,
                     overwrite=args.overwrite, on_error=args.on_error, progress=not args.quiet)
     if not args.quiet:

@@ -1,0 +1,409 @@
+"""`faultgen sweep` and `faultgen inspect`: determinism across backends, resume after kill -9, verification,
+one-line config errors, and the sweep-config semantics (grids, ranges, zip, cases, draws, seeds).
+
+Records are tiny (0.05 s at 12 kHz, 0.01 s settle) so that the whole file runs in well under a minute.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from generator import cli, manifest, sweep
+from generator.params import FAULT_TYPES
+from generator.shards import file_sha256, read_records
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TINY = """
+name = "tiny"
+seed = 11
+shard_size = 3
+repeats = 2
+records = 1
+
+[static]
+signal.duration_s = 0.05
+signal.fs_hz = 12000
+model.settle_s = 0.01
+
+[sweep]
+signal.snr_db = {uniform = [10, 30]}
+
+[sweep.zip]
+operating.speed_rpm = [1797, 1730]
+operating.radial_load_n = [300, 900]
+
+[[sweep.cases]]
+fault.type = "none"
+
+[[sweep.cases]]
+fault.type = "outer_race"
+fault.size_mm = [0.2, 0.4]
+"""
+# 2 operating points x (1 healthy + 2 sizes) x 2 repeats = 12 records in 4 shards of 3
+N_TINY = 12
+
+
+def write(tmp_path: Path, text: str, name: str = "cfg.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def faultgen(*args) -> int:
+    return cli.main([str(a) for a in args])
+
+
+def digest(folder: Path) -> dict[str, str]:
+    """sha256 of every shard and of the manifest."""
+    return {p.name: file_sha256(p) for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def tiny_cfg(tmp_path_factory) -> Path:
+    return write(tmp_path_factory.mktemp("cfg"), TINY)
+
+
+@pytest.fixture(scope="module")
+def reference(tiny_cfg, tmp_path_factory) -> Path:
+    """The tiny corpus, serial (--jobs 1, in this process)."""
+    out = tmp_path_factory.mktemp("ref") / "corpus"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--quiet") == 0
+    return out
+
+
+# --- the corpus -----------------------------------------------------------------------------------
+
+def test_reference_corpus_follows_the_plan(reference):
+    doc = manifest.read(reference)
+    assert doc["complete"] and doc["records"] == N_TINY and len(doc["shards"]) == 4
+    assert sorted(p.name for p in reference.iterdir()) == ["manifest.json"] + [manifest.shard_name(i) for i in range(4)]
+    indices, seeds = [], []
+    for entry in doc["shards"]:
+        path = reference / entry["file"]
+        assert entry["bytes"] == path.stat().st_size and entry["sha256"] == file_sha256(path)
+        rec = read_records(path)
+        assert rec["signal"].shape == (3, 2, 600) and rec["signal"].dtype == np.float32
+        assert list(rec["params"]["record_index"]) == list(range(entry["record_start"], entry["record_stop"]))
+        assert rec["attrs"]["config_sha256"] == doc["config_sha256"]
+        assert json.loads(rec["attrs"]["config_json"]) == doc["config"]
+        indices += list(rec["params"]["record_index"])
+        seeds += list(rec["params"]["seed"])
+    assert indices == list(range(N_TINY))
+    assert seeds == [sweep.record_seed(11, i) for i in range(N_TINY)]
+    expected = np.random.SeedSequence(11, spawn_key=(5,)).generate_state(1, np.uint64)[0] >> np.uint64(1)
+    assert seeds[5] == int(expected)
+    assert len(set(seeds)) == N_TINY
+
+
+def test_jobs_2_gives_the_same_bytes(tiny_cfg, reference, tmp_path):
+    out = tmp_path / "jobs2"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--jobs", 2, "--quiet") == 0
+    assert digest(out) == digest(reference)
+
+
+def test_dask_local_cluster_gives_the_same_bytes(tiny_cfg, reference, tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--jobs", 2, "--backend", "dask", "--quiet") == 0
+    assert digest(out) == digest(reference)
+
+
+def test_records_do_not_depend_on_the_shard_size(tiny_cfg, reference, tmp_path):
+    out = tmp_path / "k5"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--shard-size", 5, "--quiet") == 0
+    assert [e["records"] for e in manifest.read(out)["shards"]] == [5, 5, 2]
+
+    def by_index(folder):
+        sig, params = {}, {}
+        for path in sorted(folder.glob("shard-*.h5")):
+            rec = read_records(path)
+            for j, i in enumerate(rec["params"]["record_index"]):
+                sig[int(i)] = rec["signal"][j]
+                params[int(i)] = {k: v[j] for k, v in rec["params"].items()}
+        return sig, params
+
+    (sig_a, par_a), (sig_b, par_b) = by_index(reference), by_index(out)
+    assert sorted(sig_a) == sorted(sig_b) == list(range(N_TINY))
+    for i in sig_a:
+        assert np.array_equal(sig_a[i], sig_b[i])
+        assert {k: str(v) for k, v in par_a[i].items()} == {k: str(v) for k, v in par_b[i].items()}
+
+
+def test_kill_9_then_resume_gives_the_uninterrupted_corpus(tmp_path):
+    cfg = write(tmp_path, TINY.replace("shard_size = 3", "shard_size = 1").replace("repeats = 2", "repeats = 4"))
+    ref = tmp_path / "ref"
+    assert faultgen("sweep", cfg, "--out", ref, "--quiet") == 0
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "generator", "sweep", str(cfg), "--out", str(out), "--quiet"],
+                            cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(out.glob("shard-*.h5"))) < 3 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep's own process group, started above
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be killed"
+    doc = manifest.read(out)
+    assert doc is None or not doc["complete"]
+    # what an interrupted write leaves behind: a stale temporary, and a half-written shard
+    (out / ".tmp-shard-00019.h5.x1y2z3").write_bytes(b"half a shard")
+    listed = {e["file"] for e in (doc or {}).get("shards", [])}
+    unlisted = sorted(p for p in out.glob("shard-*.h5") if p.name not in listed)
+    if unlisted:
+        unlisted[-1].write_bytes(unlisted[-1].read_bytes()[:100])
+    assert faultgen("sweep", cfg, "--out", out, "--quiet") == 0
+    assert digest(out) == digest(ref)
+
+
+def test_a_different_config_into_the_same_folder_is_refused(tiny_cfg, reference, tmp_path, capsys):
+    out = tmp_path / "corpus"
+    shutil.copytree(reference, out)
+    before = digest(out)
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--quiet") == 0  # same config: nothing to do
+    assert digest(out) == before
+    other = write(tmp_path, TINY.replace("seed = 11", "seed = 12"), "other.toml")
+    capsys.readouterr()
+    assert faultgen("sweep", other, "--out", out, "--quiet") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "different config" in err and "--overwrite" in err
+    assert digest(out) == before
+    assert faultgen("sweep", other, "--out", out, "--shard-size", 6, "--overwrite", "--quiet") == 0
+    doc = manifest.read(out)
+    assert doc["config"]["seed"] == 12 and len(doc["shards"]) == 2
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "shard-00000.h5", "shard-00001.h5"]
+
+
+def test_a_folder_with_other_files_is_refused(tiny_cfg, tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    assert faultgen("sweep", tiny_cfg, "--out", tmp_path, "--quiet") == 2
+    assert "not empty" in capsys.readouterr().err and (tmp_path / "notes.txt").exists()
+
+
+# --- failed records --------------------------------------------------------------------------------
+
+def _failing_simulate(monkeypatch, bad_index: int):
+    import generator.simulate as simulate_module
+
+    real = simulate_module.simulate
+    bad_seed = sweep.record_seed(11, bad_index)
+
+    def simulate(cfg):
+        if cfg["seed"] == bad_seed:
+            raise simulate_module.SimulationError("unstable integration (test)")
+        return real(cfg)
+
+    monkeypatch.setattr(simulate_module, "simulate", simulate)
+
+
+def test_failed_record_is_listed_and_skipped(tiny_cfg, monkeypatch, tmp_path, capsys):
+    _failing_simulate(monkeypatch, 4)
+    out = tmp_path / "skip"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--on-error", "skip", "--quiet") == 1
+    assert "1 record(s) failed" in capsys.readouterr().err
+    doc = manifest.read(out)
+    assert doc["complete"] and doc["records"] == N_TINY - 1
+    assert doc["failed"] == [{"record_index": 4, "shard_index": 1, "reason": "unstable integration (test)",
+                              "params": {"signal.snr_db": doc["failed"][0]["params"]["signal.snr_db"],
+                                         "operating.speed_rpm": 1797.0, "operating.radial_load_n": 300.0,
+                                         "fault.type": "outer_race", "fault.size_mm": 0.2}}]
+    assert list(read_records(out / "shard-00001.h5")["params"]["record_index"]) == [3, 5]
+    assert faultgen("inspect", out) == 0
+    assert "record 4: unstable integration (test)" in capsys.readouterr().out
+
+
+def test_failed_record_stops_the_sweep_and_a_rerun_retries_it(tiny_cfg, reference, monkeypatch, tmp_path, capsys):
+    _failing_simulate(monkeypatch, 7)
+    out = tmp_path / "fail"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--quiet") == 1
+    doc = manifest.read(out)
+    assert not doc["complete"] and [f["record_index"] for f in doc["failed"]] == [7]
+    assert 2 not in {e["index"] for e in doc["shards"]}
+    monkeypatch.undo()
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--quiet") == 0
+    assert digest(out) == digest(reference)
+
+
+def test_tasks_return_metadata_only(tiny_cfg, tmp_path):
+    spec = sweep.load_spec(tiny_cfg)
+    pl = sweep.plan(spec)
+    task = sweep.ShardTask(str(tmp_path), 0, 0, 3, tuple(pl.record_config(i) for i in range(3)),
+                           sweep.config_json(spec), sweep.config_sha256(spec), "fail")
+    res = sweep.run_shard(task)
+    assert res["published"] and res["records"] == 3
+    assert all(isinstance(v, (int, float, str, bool, list, type(None))) for v in res.values())
+
+
+# --- inspect --verify ------------------------------------------------------------------------------
+
+def test_verify_passes_on_a_clean_corpus(reference, tmp_path, capsys):
+    plot = tmp_path / "coverage.png"
+    assert faultgen("inspect", reference, "--verify", "--plot", plot) == 0
+    text = capsys.readouterr().out
+    assert "12 records in 4 shards (complete)" in text and "verify: OK" in text
+    assert "records per class:\n    normal      4\n    outer_race  8\n" in text
+    assert "defect_size_mm [mm]: 0: 4, 0.2: 4, 0.4: 4" in text
+    assert "speed_rpm [rpm]: 1730: 6, 1797: 6" in text
+    assert plot.stat().st_size > 10_000
+
+
+def test_verify_names_corrupted_truncated_missing_and_extra_shards(reference, tmp_path, capsys):
+    out = tmp_path / "damaged"
+    shutil.copytree(reference, out)
+    data = bytearray((out / "shard-00000.h5").read_bytes())
+    data[len(data) // 2] ^= 0xFF  # one flipped byte inside the signal
+    (out / "shard-00000.h5").write_bytes(bytes(data))
+    (out / "shard-00001.h5").write_bytes((out / "shard-00001.h5").read_bytes()[:-500])
+    (out / "shard-00002.h5").unlink()
+    shutil.copy(out / "shard-00003.h5", out / "shard-00099.h5")
+    capsys.readouterr()
+    assert faultgen("inspect", out, "--verify") == 1
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("verify: ")]
+    assert lines[0] == "verify: corrupted: shard-00000.h5 (sha256 differs from the manifest)"
+    assert lines[1].startswith("verify: truncated: shard-00001.h5 (")
+    assert lines[2] == "verify: missing: shard-00002.h5"
+    assert lines[3] == "verify: extra: shard-00099.h5 (not in the manifest)"
+    assert lines[4] == "verify: FAILED (4 problems)"
+    assert faultgen("inspect", out / "shard-00003.h5", "--verify") == 0
+    assert faultgen("inspect", out / "shard-00000.h5", "--verify") == 1
+
+
+def test_inspect_a_single_shard(reference, capsys):
+    assert faultgen("inspect", reference / "shard-00000.h5") == 0
+    text = capsys.readouterr().out
+    assert "3 records" in text and "2 channels (x, y) x 600 samples at 12000 Hz (0.05 s)" in text
+
+
+# --- config errors: one line each, exit 2 ---------------------------------------------------------
+
+BASE = "seed = 1\n[static]\nsignal.duration_s = 0.05\nsignal.fs_hz = 12000\nmodel.settle_s = 0.01\n"
+ERRORS = [
+    ("[sweep]\noperating.sped_rpm = [1, 2]", "sweep.operating.sped_rpm: unknown key (did you mean 'operating.speed_rpm'?)"),
+    ("[sweep]\noperating.speed_rpm = [1000, -5]", "sweep.operating.speed_rpm: operating.speed_rpm = -5.0 rpm is out of range"),
+    ("[sweep]\nfault.type = ['none', 'outer_race']\nfault.size_mm = [0.2, 0.4]",
+     "sweep point 0 (fault.type='none', fault.size_mm=0.2): fault.size_mm = 0.2 mm given for a healthy bearing"),
+    ("[sweep]\nfault.type = ['outer_race']\nfault.size_mm = [0.2, 9.0]",
+     "sweep point 1 (fault.type='outer_race', fault.size_mm=9.0): fault.size_mm = 9 mm is not smaller than the ball"),
+    ("[sweep]\nsignal.fs_hz = [12000, 24000]", "sweep.signal.fs_hz: signal.fs_hz cannot be swept"),
+    ("[sweep]\nsignal.duration_s = [1, 2]", "sweep.signal.duration_s: signal.duration_s cannot be swept"),
+    ("[sweep]\nsignal.snr_db = {uniform = [10, 0]}", "sweep.signal.snr_db: uniform = [10, 0] needs low < high"),
+    ("[sweep]\nsignal.snr_db = {uniform = [0, 10]}", "records: random draws (signal.snr_db) need `records = N`"),
+    ("[sweep]\noperating.speed_rpm = {start = 1000, stop = 2000}", "a range is {start, stop, num}"),
+    ("[sweep.zip]\noperating.speed_rpm = [1797, 1772]\noperating.radial_load_n = [0, 1, 2]",
+     "sweep.zip: zipped lists must have the same length"),
+    ("[sweep]\noperating.speed_rpm = [1, 2]\n[[sweep.cases]]\noperating.speed_rpm = [3]",
+     "sweep.cases[0].operating.speed_rpm: operating.speed_rpm is swept both in [sweep] and in this case"),
+    ("[static.operating]\nspeed_rpm = 5\n[sweep]\noperating.speed_rpm = [1, 2]",
+     "static.operating.speed_rpm: operating.speed_rpm is also swept"),
+    ("[static.fault]\ntype = 'outer_race'", "sweep point 0 (static keys only): fault.size_mm must be > 0"),
+    ("[sweep]\nfault.type = {choice = ['none', 'inner']}", "sweep.fault.type: fault.type: 'inner' is not"),
+    ("[sweep]\nrepeats = 3", "sweep.repeats: repeats is a top-level key; write it before the first [table]"),
+    ("[operating]\nspeed_rpm = 5", "operating: unknown sweep-config key ([static] and [sweep] hold the registry keys)"),
+]
+
+
+@pytest.mark.parametrize("snippet, message", ERRORS, ids=[m.split(":")[0] for _, m in ERRORS])
+def test_config_errors_are_one_line_with_exit_2(snippet, message, tmp_path, capsys):
+    cfg = write(tmp_path, BASE + snippet)
+    assert faultgen("sweep", cfg, "--out", tmp_path / "out", "--quiet") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"faultgen: error: {cfg}: ") and message in err, err
+    assert not (tmp_path / "out" / "manifest.json").exists()
+
+
+def test_top_level_typos_and_bad_options(tmp_path, capsys):
+    cfg = write(tmp_path, "repeat = 3\n" + BASE)
+    assert faultgen("sweep", cfg, "--quiet") == 2
+    assert "repeat: unknown sweep-config key (did you mean 'repeats'?)" in capsys.readouterr().err
+    cfg = write(tmp_path, BASE)
+    assert faultgen("sweep", cfg, "--out", tmp_path / "o", "--scheduler", "tcp://x:1", "--backend", "loky") == 2
+    assert capsys.readouterr().err == "faultgen: error: --scheduler needs --backend dask\n"
+
+
+# --- sweep-config semantics (planning only: nothing is simulated) ---------------------------------
+
+def plan_of(text: str, top: str = "") -> sweep.Plan:
+    return sweep.plan(sweep.parse_spec(tomllib.loads(top + "\n" + BASE + text)))
+
+
+def test_grid_range_zip_cases_and_repeats_in_order():
+    pl = plan_of("""
+[sweep]
+operating.radial_load_n = {start = 100, stop = 300, num = 3}
+[sweep.zip]
+operating.speed_rpm = [1797, 1730]
+signal.snr_db = [20, 10]
+[[sweep.cases]]
+fault.type = "none"
+[[sweep.cases]]
+fault.type = "outer_race"
+fault.size_mm = [0.2, 0.4]
+repeats = 2
+""")
+    # case 0: 3 loads x 2 zipped pairs x 1 repeat; case 1: 3 x 2 x 2 sizes x 2 repeats
+    assert pl.n_records == 6 + 24
+    first = [pl.point_of(i) for i in range(3)]
+    assert first[0] == {"operating.radial_load_n": 100.0, "operating.speed_rpm": 1797.0, "signal.snr_db": 20.0,
+                        "fault.type": "none"}
+    assert first[1]["operating.speed_rpm"] == 1730.0 and first[1]["signal.snr_db"] == 10.0
+    assert first[2]["operating.radial_load_n"] == 200.0
+    assert pl.point_of(6) == pl.point_of(7) and pl.point_of(6)["fault.size_mm"] == 0.2
+    assert pl.counts("fault.type") == {"none": 6, "outer_race": 24}
+    assert pl.record_config(6)["seed"] != pl.record_config(7)["seed"]
+
+
+def test_random_draws_are_reproducible_and_in_range():
+    text = """
+[sweep]
+signal.snr_db = {loguniform = [1, 100]}
+operating.radial_load_n = {uniform = [100, 1000]}
+fault.position_deg = {choice = [0, 90, 180]}
+"""
+    a, b = plan_of(text, top="records = 50"), plan_of(text, top="records = 50")
+    assert a.points == b.points and a.n_records == 50
+    snr = np.array([p["signal.snr_db"] for p in a.points])
+    assert snr.min() >= 1 and snr.max() <= 100 and len(set(snr)) == 50
+    assert {p["fault.position_deg"] for p in a.points} == {0.0, 90.0, 180.0}
+    other = sweep.plan(sweep.parse_spec(tomllib.loads("records = 50\n" + BASE.replace("seed = 1", "seed = 2") + text)))
+    assert other.points != a.points
+
+
+def test_on_invalid_skip_counts_and_lists_points():
+    pl = plan_of("[sweep]\nfault.type = ['none', 'outer_race']\nfault.size_mm = [0, 0.3]", top="on_invalid = 'skip'")
+    assert pl.n_records == 2 and [s["point"] for s in pl.skipped] == [1, 2]
+    assert "healthy bearing" in pl.skipped[0]["reason"]
+
+
+def test_equal_configs_written_differently_hash_the_same():
+    a = sweep.parse_spec(tomllib.loads(BASE + "[sweep]\noperating.speed_rpm = [1000, 2000]"))
+    b = sweep.parse_spec(tomllib.loads(
+        BASE.replace("signal.fs_hz = 12000", "signal.fs_hz = 12000.0") + "[sweep.operating]\nspeed_rpm = [1000.0, 2000]"))
+    assert sweep.config_sha256(a) == sweep.config_sha256(b)
+
+
+def test_smoke_config_covers_every_fault_type_in_at_most_40_records():
+    pl = sweep.plan(sweep.load_spec(ROOT / "configs/smoke.toml"))
+    counts = pl.counts("fault.type")
+    assert set(counts) == set(FAULT_TYPES) and pl.n_records <= 40
+    assert len(set(counts.values())) == 1, "classes are balanced"
+
+
+def test_default_config_plans_a_balanced_corpus():
+    pl = sweep.plan(sweep.load_spec(ROOT / "configs/default.toml"))
+    counts = pl.counts("fault.type")
+    assert set(counts) == set(FAULT_TYPES) and len(set(counts.values())) == 1
+    assert pl.fs_hz == 12000 and pl.length == 12000
+    assert {p["operating.speed_rpm"] for p in pl.points} == {1797.0, 1772.0, 1750.0, 1730.0}
