@@ -170,17 +170,16 @@ PARAMS: tuple[Param, ...] = (
        low=0, high=1e7),
     _p("model", "friction_coefficient", "float", 0.1, "", "ball/outer-race friction factor mu (Eq. 26)",
        low=0, high=1),
-    _p("model", "clearance_um", "float", 6.0, "um", "radial clearance C_r (Eq. 24); 6 um = half the "
-       "middle of ISO 5753 group CN for a 25 mm bore; negative: preload (interference)", low=-50, high=1000),
+    _p("model", "clearance_um", "float", 0.0, "um", "operating radial clearance C_r (Eq. 24): a CN bearing "
+       "(5-20 um unmounted) on an interference-fit shaft keeps about none; negative: preload", low=-50, high=1000),
     _p("model", "contact_stiffness", "float", None, "N/mm^1.5", "Hertz constant K_p (Eq. 25); unset: "
        "2.15e5 sum_rho^-1/2 delta*^-3/2 from the preset", low=0, low_open=True, high=1e12, optional=True),
     _p("model", "contact_exponent", "float", 1.5, "", "Hertz exponent n (Eq. 25)", low=1, high=2),
     _p("model", "delta_star", "float", 0.1, "", "dimensionless contact deformation delta* (Eq. 4)",
        low=0, low_open=True, high=10),
     _p("model", "gravity", "bool", True, "", "include the weight m g along +y (Eq. 21)"),
-    _p("model", "slip_percent", "float", 0.0, "%", "random jitter of each ball's angular position, as a "
-       "percentage of the ball spacing, redrawn every cage revolution (real bearings slip 1-2%)",
-       low=0, high=10),
+    _p("model", "slip_percent", "float", 0.0, "%", "random slip of the cage and balls: the interval between "
+       "successive ball passes varies by this percentage (real bearings slip 1-2%)", low=0, high=10),
     _p("model", "settle_s", "float", 0.05, "s", "simulated time discarded before the record starts",
        low=0, high=100),
     # transfer path: housing and sensor resonance (Sawalhi & Randall 2008)

@@ -296,14 +296,15 @@ def run_general_kernel(model: Model, n_steps: int) -> np.ndarray:
     angles = shaft_angle(cfg, 2 * n_steps, model.dt)
     n = model.bearing.n_balls
     n_revs = int(math.ceil(model.p[general.P_CAGE_RATIO] * angles[-1] / (2 * math.pi))) + 3
+    n_walk = n * (n_revs + 1)
     if model.slip_sigma > 0:
         rng = np.random.default_rng(np.random.SeedSequence(cfg["seed"], spawn_key=(SLIP_STREAM,)))
-        slip = rng.normal(0.0, model.slip_sigma, (n, n_revs))
+        walk = np.cumsum(rng.normal(0.0, model.slip_sigma, n_walk))
     else:
-        slip = np.zeros((n, n_revs))
+        walk = np.zeros(n_walk)
     out = np.empty((n_steps, 6))
     status, done = general.integrate_general(model.state0_general, n_steps, model.dt, model.p, model.dfx,
-                                             angles, slip, model.housing, out)
+                                             angles, n, walk, model.housing, out)
     if status != STATUS_OK:
         _raise_unstable(model, status, done)
     return out

@@ -9,16 +9,19 @@ when every extension is off; ``tests/test_general.py`` checks that) it adds:
 * a housing with mass, support stiffness and damping (x, y) and, on it, a 1-DOF resonator per direction
   whose absolute acceleration is the sensor signal (Sawalhi & Randall, MSSP 22 (2008), Section 2): the
   bearing contacts act between the inner ring and the housing, C_b damps their relative motion;
-* slip: each ball's angle carries an offset ``slip[j, r]`` redrawn for every revolution r of that ball;
-  it changes when the ball passes the top of the bearing (phi_j = pi, opposite the load zone, where no
-  ball carries load), so the jump never lands on a loaded contact;
+* slip: the balls' angles carry offsets from a random walk ``walk`` (the cage slipping), indexed by the
+  order in which the balls pass the top of the bearing: the k-th passage takes ``walk[k]``, so
+  successive balls differ by one step (sigma = slip % of the ball pitch) and the intervals between
+  successive ball passes, hence between impacts, vary by slip % as in Antoni & Randall's model
+  (J. Vib. Acoust. 124 (2002) 165-171); the offset of a ball changes only as it passes the top
+  (phi_j = pi, opposite the load zone, where no ball carries load), so a jump never lands on a loaded
+  contact;
 * a speed profile: the shaft angle at every half-step is an input array, the cage angle is
   ``cage_ratio`` times it, and the kinematics (ball passage, inner-race defect, ball spin) follow it.
 
 State: x, y (inner ring), xh, yh (housing), rx, ry (resonators), then the six velocities; SI units.
-Output per step: x, y, ax, ay of the inner ring relative to the housing... no: absolute inner ring
-displacement and acceleration, then the sensor accelerations sx, sy (the resonators' with a housing,
-else the inner ring's).
+Output per step: the inner ring's absolute displacement and acceleration x, y, ax, ay, then the sensor
+accelerations sx, sy (the resonators' with a housing, else the inner ring's).
 """
 
 from __future__ import annotations
@@ -179,15 +182,15 @@ def _deriv(st, k, s, c, gx, gy, h, fsx, fsy, p, housing):
 
 
 @njit(cache=True)
-def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, slip, housing, out):
-    """RK4 from ``state0`` (12,) for ``n_steps`` steps.
+def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, n, walk, housing, out):
+    """RK4 from ``state0`` (12,) for ``n_steps`` steps of a bearing with ``n`` balls.
 
-    ``shaft_angle``: (2 n_steps + 1,) shaft angle at every half-step.  ``slip``: (n_balls, n_revs)
-    angle offsets per ball and revolution (zeros for no slip).  ``dfx``: (n_defects, N_DEFECT_COLS).
-    Writes ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt.  Returns (status, steps_done).
+    ``shaft_angle``: (2 n_steps + 1,) shaft angle at every half-step.  ``walk``: slip offsets (rad) by
+    top-passage index (zeros for no slip; ball j in revolution r uses ``walk[n r - j + n]``, clamped).
+    ``dfx``: (n_defects, N_DEFECT_COLS).  Writes ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt.
+    Returns (status, steps_done).
     """
-    n = slip.shape[0]
-    n_revs = slip.shape[1]
+    n_walk = walk.shape[0]
     two_pi = 2.0 * math.pi
     pitch = two_pi / n
     cage_ratio = p[P_CAGE_RATIO]
@@ -202,7 +205,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, slip, housing, o
     for j in range(n):
         r = int(math.floor((cage0 + j * pitch + math.pi) / two_pi))
         rev[j] = r
-        eps[j] = slip[j, min(max(r, 0), n_revs - 1)]
+        eps[j] = walk[min(max(n * r - j + n, 0), n_walk - 1)]
         next_switch[j] = (2 * r + 1) * math.pi - j * pitch
         rot_sin[j] = math.sin(j * pitch + eps[j])
         rot_cos[j] = math.cos(j * pitch + eps[j])
@@ -241,7 +244,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, slip, housing, o
                     while cage >= next_switch[j]:
                         rev[j] += 1
                         next_switch[j] += two_pi
-                    eps[j] = slip[j, min(max(rev[j], 0), n_revs - 1)]
+                    eps[j] = walk[min(max(n * rev[j] - j + n, 0), n_walk - 1)]
                     rot_sin[j] = math.sin(j * pitch + eps[j])
                     rot_cos[j] = math.cos(j * pitch + eps[j])
             rate = (shaft_angle[hs] - shaft_angle[hs - 1]) / (0.5 * dt)

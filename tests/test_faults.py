@@ -1,0 +1,194 @@
+"""Every fault class on the CWRU drive-end bearing, as physics: envelope lines at the kinematic fault
+frequencies with the right modulation sidebands, load-zone dependence, slip, determinism, bad input."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from generator import config
+from generator.analysis import envelope_spectrum, kurtosis, peak_near, strongest_peak
+from generator.errors import ConfigError
+from generator.simulate import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = {"normal": "cwru_normal.toml", "outer_race": "cwru_outer_race.toml",
+          "inner_race": "cwru_inner_race.toml", "ball": "cwru_ball.toml"}
+BAND = (2000, 4500)  # the resonance band, as an analyst would demodulate
+
+
+def run(cls, *overrides, duration=1.0):
+    cfg = config.load(ROOT / "configs" / CONFIG[cls], [f"signal.duration_s={duration}", *overrides])
+    return simulate(cfg)
+
+
+def envelope(record):
+    y = record.signal[record.channels.index("y")].astype(float)
+    return envelope_spectrum(y, record.fs_hz, band=BAND)
+
+
+@pytest.fixture(scope="module")
+def records():
+    return {cls: run(cls) for cls in CONFIG}
+
+
+def test_the_shipped_configs_are_the_cwru_drive_end_at_1797_rpm(records):
+    for rec in records.values():
+        assert rec.params["bearing"] == "cwru-6205-2rs" and rec.params["speed_rpm"] == 1797
+        assert rec.fs_hz == 12000
+
+
+@pytest.mark.parametrize("cls,line", [("outer_race", "bpfo"), ("inner_race", "bpfi"), ("ball", "2bsf")])
+def test_strongest_envelope_line_is_the_kinematic_fault_frequency(records, cls, line):
+    rec = records[cls]
+    p = rec.params
+    expected = {"bpfo": p["bpfo_hz"], "bpfi": p["bpfi_hz"], "2bsf": 2 * p["bsf_hz"]}[line]
+    f, a = envelope(rec)
+    peak_hz, _ = strongest_peak(f, a, 5, 600)
+    assert abs(peak_hz - expected) <= 0.01 * expected, (peak_hz, expected)
+
+
+def _line_to_background(f, a, f0, tol):
+    _, amp = peak_near(f, a, f0, tol)
+    sel = (f > 5) & (f < 600)
+    return amp / np.median(a[sel])
+
+
+def test_inner_race_line_has_shaft_frequency_sidebands(records):
+    p = records["inner_race"].params
+    f, a = envelope(records["inner_race"])
+    for side in (-1, 1):
+        assert _line_to_background(f, a, p["bpfi_hz"] + side * p["shaft_hz"], 1.0) > 10
+
+
+def test_ball_line_has_cage_frequency_sidebands(records):
+    p = records["ball"].params
+    f, a = envelope(records["ball"])
+    for side in (-1, 1):
+        assert _line_to_background(f, a, 2 * p["bsf_hz"] + side * p["ftf_hz"], 0.8) > 10
+
+
+def test_healthy_bearing_has_no_fault_lines(records):
+    p = records["normal"].params
+    f, a = envelope(records["normal"])
+    for f0 in (p["bpfo_hz"], p["bpfi_hz"], 2 * p["bsf_hz"]):
+        assert _line_to_background(f, a, f0, 1.0) < 5
+    y = records["normal"].signal[1]
+    assert abs(kurtosis(y) - 3) < 0.3  # Gaussian sensor noise only
+    for cls in ("outer_race", "inner_race", "ball"):
+        assert kurtosis(records[cls].signal[1]) > 6
+
+
+def test_resonance_band_holds_the_energy_as_in_cwru(records):
+    # CWRU drive-end records hold 78-98 % of their energy between 2 and 4 kHz
+    for cls in ("outer_race", "inner_race", "ball"):
+        y = records[cls].signal[1].astype(float)
+        spec = np.abs(np.fft.rfft(y)) ** 2
+        fr = np.fft.rfftfreq(len(y), 1 / 12000)
+        frac = spec[(fr >= 2000) & (fr <= 4000)].sum() / spec.sum()
+        assert 0.78 <= frac <= 0.99, (cls, frac)
+
+
+def test_outer_race_defect_opposite_the_load_zone_is_much_weaker(records):
+    at6 = run("outer_race", "signal.noise_rms=0")
+    at12 = run("outer_race", "fault.position_deg=180", "signal.noise_rms=0")
+    at3 = run("outer_race", "fault.position_deg=90", "signal.noise_rms=0")
+    rms = {k: float(np.sqrt(np.sum(np.var(r.signal, axis=1)))) for k, r in (("6", at6), ("3", at3), ("12", at12))}
+    assert rms["12"] < 0.3 * rms["6"]
+    assert rms["12"] < rms["3"] < rms["6"]
+
+
+def _line_width(rec, f0, harmonic):
+    """Fraction of the envelope spectrum's energy around the k-th harmonic that lies within +-0.5 Hz."""
+    f, a = envelope(rec)
+    fk = harmonic * f0
+    near = (f > fk - 0.06 * fk) & (f < fk + 0.06 * fk)
+    core = (f > fk - 0.5) & (f < fk + 0.5)
+    return float(np.sum(a[core] ** 2) / np.sum(a[near] ** 2))
+
+
+def test_slip_smears_the_fault_lines_and_zero_slip_keeps_them_sharp():
+    sharp = run("outer_race", "model.slip_percent=0", "signal.noise_rms=0", duration=2.0)
+    slipping = run("outer_race", "model.slip_percent=2", "signal.noise_rms=0", duration=2.0)
+    f0 = sharp.params["bpfo_hz"]
+    for k in (2, 3):
+        assert _line_width(sharp, f0, k) > 0.9
+        assert _line_width(slipping, f0, k) < 0.6 * _line_width(sharp, f0, k)
+
+
+def test_same_seed_same_bytes_with_slip_and_noise_and_other_seed_differs():
+    a = run("ball", "seed=5", duration=0.2)
+    b = run("ball", "seed=5", duration=0.2)
+    c = run("ball", "seed=6", duration=0.2)
+    assert a.signal.tobytes() == b.signal.tobytes()
+    assert a.signal.tobytes() != c.signal.tobytes()
+
+
+def test_compound_fault_shows_both_lines():
+    rec = run("outer_race", "fault.type=outer_race+inner_race")
+    assert rec.label == 4 and rec.params["fault_type"] == "outer_race+inner_race"
+    f, a = envelope(rec)
+    assert _line_to_background(f, a, rec.params["bpfo_hz"], 1.0) > 5
+    assert _line_to_background(f, a, rec.params["bpfi_hz"], 1.0) > 5
+
+
+@pytest.mark.parametrize("profile", [("operating.speed_profile=ramp", "operating.speed_end_rpm=1730"),
+                                     ("operating.speed_profile=sine", "operating.fluctuation_percent=3",
+                                      "operating.fluctuation_hz=2")])
+def test_speed_profiles_move_the_fault_line_with_the_speed(profile):
+    steady = run("outer_race", "model.slip_percent=0", duration=2.0)
+    varying = run("outer_race", "model.slip_percent=0", *profile, duration=2.0)
+    f0 = steady.params["bpfo_hz"]
+    fs, as_ = envelope(steady)
+    fv, av = envelope(varying)
+    _, a_steady = peak_near(fs, as_, f0, 0.5)
+    _, a_varying = peak_near(fv, av, f0, 0.5)
+    assert a_varying < 0.5 * a_steady  # the line is spread over the speed range
+    if "ramp" in profile[0]:
+        # the mean BPFO over the ramp lies between the start and end speeds' BPFO
+        fmid, _ = peak_near(fv, av, f0 * (1797 + 1730) / 2 / 1797, 2.5)
+        assert f0 * 1730 / 1797 - 0.5 < fmid < f0 + 0.5
+
+
+BAD = [
+    (["fault.type=crack"], "fault.type: 'crack' is not 'none'"),
+    (["fault.type=outer_race+outer_race"], "fault.type: 'outer_race+outer_race' is not"),
+    (["fault.depth_mm=5"], "fault.depth_mm = 5 mm is deeper than physical"),
+    (["model.slip_percent=12"], "model.slip_percent = 12.0 % is out of range (must be >= 0 and <= 10)"),
+    (["model.slip_percent=-1"], "model.slip_percent = -1.0 % is out of range"),
+    (["transfer.resonance_hz=60000"], "transfer.resonance_hz = 60000 Hz is above the Nyquist frequency"),
+    (["fault.ball_index=9", "fault.type=ball"], "fault.ball_index = 9 is not a ball of a 9-ball bearing"),
+    (["operating.speed_profile=ramp"], "operating.speed_end_rpm: required"),
+]
+
+
+@pytest.mark.parametrize("overrides,message", BAD, ids=[b[1][:30] for b in BAD])
+def test_bad_input_is_a_clear_error(overrides, message):
+    with pytest.raises(ConfigError) as err:
+        simulate(config.load(ROOT / "configs/cwru_outer_race.toml", ["signal.duration_s=0.05", *overrides]))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_background_mixing_and_its_errors(tmp_path):
+    rng = np.random.default_rng(0)
+    good = tmp_path / "bg.npz"
+    np.savez(good, signal=rng.standard_normal(30000), fs_hz=12000.0)
+    rec = run("outer_race", f"signal.background_file=\"{good}\"", "signal.background_scale=2",
+              "signal.noise_rms=0", duration=0.5)
+    ref = run("outer_race", "signal.noise_rms=0", duration=0.5)
+    residual = rec.signal - ref.signal
+    assert np.std(residual) == pytest.approx(2.0, rel=0.05)
+    np.testing.assert_allclose(residual[0], residual[1], atol=1e-5)  # one row: mixed into both channels
+    wrong_rate = tmp_path / "rate.npz"
+    np.savez(wrong_rate, signal=rng.standard_normal(30000), fs_hz=48000.0)
+    wrong_shape = tmp_path / "shape.npz"
+    np.savez(wrong_shape, signal=rng.standard_normal((3, 30000)), fs_hz=12000.0)
+    short = tmp_path / "short.npz"
+    np.savez(short, signal=rng.standard_normal(100), fs_hz=12000.0)
+    for path, message in ((wrong_rate, "is sampled at 48000 Hz, not signal.fs_hz = 12000 Hz"),
+                          (wrong_shape, "has 3 channels; expected 1 or 2"),
+                          (short, "has 100 samples, shorter than the record's 6000"),
+                          (tmp_path / "missing.npz", "no such file")):
+        with pytest.raises(ConfigError) as err:
+            run("outer_race", f"signal.background_file=\"{path}\"", duration=0.5)
+        assert str(err.value).startswith("signal.background_file: ") and message in str(err.value)
