@@ -52,7 +52,8 @@ def read(folder: str | Path) -> dict | None:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    if not isinstance(doc, dict) or doc.get("file_type") != FILE_TYPE:
+    if not isinstance(doc, dict) or doc.get("file_type", FILE_TYPE) != FILE_TYPE \
+            or not isinstance(doc.get("shards"), list):
         raise ConfigError(f"{path}: not a faultgen manifest")
     return doc
 
@@ -82,17 +83,16 @@ class Book:
 
     @property
     def n_records(self) -> int:
-        return sum(s["records"] for s in self.shards.values())
+        return sum(s.get("records", 0) for s in self.shards.values())
 
     def adopt(self, old: Mapping[str, Any]) -> int:
         """Take over the shards of an earlier run whose files are still there with their size."""
         for entry in old.get("shards", []):
-            name = entry.get("file")
-            if name is not None:
-                path = self.folder / name
-                if not path.is_file() or path.stat().st_size != entry.get("bytes"):
-                    continue  # gone or changed since: simulate it again
-            self.shards[entry["index"]] = dict(entry)
+            path = self.folder / entry["file"]
+            if path.is_file() and path.stat().st_size == entry.get("bytes"):
+                self.shards[entry["index"]] = dict(entry)  # else gone or changed since: simulate it again
+        for entry in old.get("empty_shards", []):
+            self.shards[entry["index"]] = dict(entry, file=None)
         for fail in old.get("failed", []):
             shard = fail.get("shard_index")
             if shard in self.shards:
@@ -128,7 +128,10 @@ class Book:
             "records": self.n_records,
             "shard_size": plan.spec.shard_size,
             "shards_planned": plan.n_shards,
-            "shards": [self.shards[i] for i in sorted(self.shards)],
+            "shards": [self.shards[i] for i in sorted(self.shards) if self.shards[i]["file"] is not None],
+            "empty_shards": [{k: v for k, v in self.shards[i].items() if k in ("index", "record_start",
+                                                                              "record_stop", "failed")}
+                             for i in sorted(self.shards) if self.shards[i]["file"] is None],
             "failed": self.failed,
             "skipped": plan.skipped,
         }
@@ -152,23 +155,21 @@ def verify(folder: str | Path) -> list[str]:
         return [f"missing: {MANIFEST} (not a finished sweep folder)"]
     problems = []
     listed = set()
-    for entry in doc.get("shards", []):
-        name = entry.get("file")
-        if name is None:
-            continue
+    for entry in doc["shards"]:
+        name = entry["file"]
         listed.add(name)
         path = folder / name
         if not path.is_file():
             problems.append(f"missing: {name}")
             continue
-        size, want = path.stat().st_size, entry["bytes"]
-        if size < want:
+        size, want = path.stat().st_size, entry.get("bytes")
+        if want is not None and size < want:
             problems.append(f"truncated: {name} ({size} of {want} bytes)")
             continue
-        if size != want:
+        if want is not None and size != want:
             problems.append(f"corrupted: {name} ({size} bytes, the manifest says {want})")
             continue
-        if file_sha256(path) != entry["sha256"]:
+        if entry.get("sha256") and file_sha256(path) != entry["sha256"]:
             problems.append(f"corrupted: {name} (sha256 differs from the manifest)")
             continue
         try:
@@ -176,15 +177,16 @@ def verify(folder: str | Path) -> list[str]:
         except Exception as exc:  # noqa: BLE001 - any unreadable file is a corrupted shard
             problems.append(f"corrupted: {name} (unreadable: {exc})")
             continue
-        if count != entry["records"]:
+        if count != entry.get("records", count):
             problems.append(f"corrupted: {name} ({count} records, the manifest says {entry['records']})")
     for path in sorted(folder.glob("*.h5")):
         if path.name not in listed:
             problems.append(f"extra: {path.name} (not in the manifest)")
     for path in temp_files(folder):
         problems.append(f"extra: {path.name} (temporary file of an interrupted write)")
-    if not doc.get("complete"):
-        problems.append(f"incomplete: {len(doc.get('shards', []))} of {doc.get('shards_planned')} shards "
+    if not doc.get("complete", True):
+        done = len(doc["shards"]) + len(doc.get("empty_shards", []))
+        problems.append(f"incomplete: {done} of {doc.get('shards_planned')} shards "
                         "(rerun the same faultgen sweep command to finish)")
     return problems
 
@@ -268,7 +270,7 @@ def summarize(path: str | Path) -> Summary:
         doc = read(path)
         summary.manifest = doc
         if doc is not None:
-            files = [path / e["file"] for e in doc.get("shards", []) if e.get("file")]
+            files = [path / e["file"] for e in doc["shards"]]
             files = [f for f in files if f.is_file()]
         else:
             files = sorted(path.glob("*.h5"))

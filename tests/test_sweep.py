@@ -195,14 +195,14 @@ def test_a_folder_with_other_files_is_refused(tiny_cfg, tmp_path, capsys):
 
 # --- failed records --------------------------------------------------------------------------------
 
-def _failing_simulate(monkeypatch, bad_index: int):
+def _failing_simulate(monkeypatch, *bad_indices: int):
     import generator.simulate as simulate_module
 
     real = simulate_module.simulate
-    bad_seed = sweep.record_seed(11, bad_index)
+    bad_seeds = {sweep.record_seed(11, i) for i in bad_indices}
 
     def simulate(cfg):
-        if cfg["seed"] == bad_seed:
+        if cfg["seed"] in bad_seeds:
             raise simulate_module.SimulationError("unstable integration (test)")
         return real(cfg)
 
@@ -407,3 +407,22 @@ def test_default_config_plans_a_balanced_corpus():
     assert set(counts) == set(FAULT_TYPES) and len(set(counts.values())) == 1
     assert pl.fs_hz == 12000 and pl.length == 12000
     assert {p["operating.speed_rpm"] for p in pl.points} == {1797.0, 1772.0, 1750.0, 1730.0}
+
+
+def test_a_shard_whose_records_all_fail_is_listed_as_empty(tiny_cfg, monkeypatch, tmp_path, capsys):
+    from generator.ml.dataset import corpus_files
+
+    _failing_simulate(monkeypatch, 3, 4, 5)
+    out = tmp_path / "empty"
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--on-error", "skip", "--quiet") == 1
+    doc = manifest.read(out)
+    assert doc["complete"] and doc["records"] == N_TINY - 3 and [e["index"] for e in doc["shards"]] == [0, 2, 3]
+    assert doc["empty_shards"] == [{"index": 1, "record_start": 3, "record_stop": 6, "failed": [3, 4, 5]}]
+    assert [p.name for p in corpus_files(out)] == ["shard-00000.h5", "shard-00002.h5", "shard-00003.h5"]
+    before = digest(out)
+    monkeypatch.undo()
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--quiet") == 1  # done: nothing is redone, failures stay
+    assert digest(out) == before
+    capsys.readouterr()
+    assert faultgen("inspect", out, "--verify") == 0
+    assert "failed records: 3" in capsys.readouterr().out
