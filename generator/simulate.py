@@ -242,28 +242,26 @@ def prepare(cfg: dict[str, Any]) -> Model:
                  paper_compatible=paper_compatible)
 
 
-def shaft_angle(cfg: dict[str, Any], n_half_steps: int, dt: float) -> np.ndarray:
-    """Shaft angle (rad) at every half-step t_k = k dt/2, k = 0..n_half_steps, for the speed profile.
+def shaft_motion(cfg: dict[str, Any], n_half_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Shaft angle (rad) and speed (rad/s) at every half-step t_k = k dt/2, k = 0..n_half_steps.
 
-    constant: omega0 t.  ramp: omega0 during the settle time, then linear to the end speed over the
-    record, then constant.  sine: omega0 (1 + a sin(2 pi f t)).
+    constant: omega0.  ramp: omega0 during the settle time, then linear to the end speed over the
+    record, then constant.  sine: omega0 (1 + a sin(2 pi f t)).  Angles are the exact integrals.
     """
     t = np.arange(n_half_steps + 1) * (0.5 * dt)
     w0 = 2 * math.pi * cfg["operating.speed_rpm"] / 60
     profile = cfg["operating.speed_profile"]
-    if profile == "constant":
-        return w0 * t
+    a, f = cfg["operating.fluctuation_percent"] / 100, cfg["operating.fluctuation_hz"]
+    if profile == "constant" or (profile == "sine" and (a == 0 or f == 0)):
+        return w0 * t, np.full_like(t, w0)
     if profile == "sine":
-        a = cfg["operating.fluctuation_percent"] / 100
-        f = cfg["operating.fluctuation_hz"]
-        if f == 0 or a == 0:
-            return w0 * t
-        return w0 * t + w0 * a * (1 - np.cos(2 * math.pi * f * t)) / (2 * math.pi * f)
+        return (w0 * t + w0 * a * (1 - np.cos(2 * math.pi * f * t)) / (2 * math.pi * f),
+                w0 * (1 + a * np.sin(2 * math.pi * f * t)))
     w1 = 2 * math.pi * cfg["operating.speed_end_rpm"] / 60
     t0, span = cfg["model.settle_s"], cfg["signal.duration_s"]
     tau = np.clip(t - t0, 0.0, span)
     angle = w0 * np.minimum(t, t0) + w0 * tau + 0.5 * (w1 - w0) * tau**2 / span
-    return angle + w1 * np.maximum(t - t0 - span, 0.0)
+    return angle + w1 * np.maximum(t - t0 - span, 0.0), w0 + (w1 - w0) * tau / span
 
 
 def _raise_unstable(model: Model, status: int, done: int) -> None:
@@ -290,21 +288,26 @@ def run_paper_kernel(model: Model, n_steps: int) -> np.ndarray:
     return out
 
 
+def slip_walk(model: Model, last_shaft_angle: float) -> np.ndarray:
+    """The slip offsets (rad) by top-passage index: a seeded random walk with steps of ``slip_sigma``
+    (zeros without slip), long enough for every ball passage up to ``last_shaft_angle``."""
+    n = model.bearing.n_balls
+    n_revs = int(math.ceil(model.p[general.P_CAGE_RATIO] * last_shaft_angle / (2 * math.pi))) + 3
+    n_walk = n * (n_revs + 1)
+    if model.slip_sigma == 0:
+        return np.zeros(n_walk)
+    rng = np.random.default_rng(np.random.SeedSequence(model.cfg["seed"], spawn_key=(SLIP_STREAM,)))
+    return np.cumsum(rng.normal(0.0, model.slip_sigma, n_walk))
+
+
 def run_general_kernel(model: Model, n_steps: int) -> np.ndarray:
     """The general kernel; (n_steps, 6): x, y, ax, ay of the inner ring, sx, sy of the sensor."""
     cfg = model.cfg
-    angles = shaft_angle(cfg, 2 * n_steps, model.dt)
-    n = model.bearing.n_balls
-    n_revs = int(math.ceil(model.p[general.P_CAGE_RATIO] * angles[-1] / (2 * math.pi))) + 3
-    n_walk = n * (n_revs + 1)
-    if model.slip_sigma > 0:
-        rng = np.random.default_rng(np.random.SeedSequence(cfg["seed"], spawn_key=(SLIP_STREAM,)))
-        walk = np.cumsum(rng.normal(0.0, model.slip_sigma, n_walk))
-    else:
-        walk = np.zeros(n_walk)
+    angles, speeds = shaft_motion(cfg, 2 * n_steps, model.dt)
     out = np.empty((n_steps, 6))
     status, done = general.integrate_general(model.state0_general, n_steps, model.dt, model.p, model.dfx,
-                                             angles, n, walk, model.housing, out)
+                                             angles, speeds, model.bearing.n_balls,
+                                             slip_walk(model, angles[-1]), model.housing, out)
     if status != STATUS_OK:
         _raise_unstable(model, status, done)
     return out

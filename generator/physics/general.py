@@ -182,10 +182,10 @@ def _deriv(st, k, s, c, gx, gy, h, fsx, fsy, p, housing):
 
 
 @njit(cache=True)
-def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, n, walk, housing, out):
+def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, walk, housing, out):
     """RK4 from ``state0`` (12,) for ``n_steps`` steps of a bearing with ``n`` balls.
 
-    ``shaft_angle``: (2 n_steps + 1,) shaft angle at every half-step.  ``walk``: slip offsets (rad) by
+    ``shaft_angle``, ``shaft_speed``: (2 n_steps + 1,) shaft angle and speed at every half-step.  ``walk``: slip offsets (rad) by
     top-passage index (zeros for no slip; ball j in revolution r uses ``walk[n r - j + n]``, clamped).
     ``dfx``: (n_defects, N_DEFECT_COLS).  Writes ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt.
     Returns (status, steps_done).
@@ -194,7 +194,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, n, walk, housing
     two_pi = 2.0 * math.pi
     pitch = two_pi / n
     cage_ratio = p[P_CAGE_RATIO]
-    omega0 = (shaft_angle[1] - shaft_angle[0]) / (0.5 * dt)
+    omega0 = shaft_speed[0]
     # per-ball offsets: revolution r_j counts passes of the top (phi_j = pi)
     eps = np.empty(n)
     rev = np.empty(n, dtype=np.int64)
@@ -247,8 +247,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, n, walk, housing
                     eps[j] = walk[min(max(n * rev[j] - j + n, 0), n_walk - 1)]
                     rot_sin[j] = math.sin(j * pitch + eps[j])
                     rot_cos[j] = math.cos(j * pitch + eps[j])
-            rate = (shaft_angle[hs] - shaft_angle[hs - 1]) / (0.5 * dt)
-            factor = (rate / omega0) ** 2
+            factor = (shaft_speed[hs] / omega0) ** 2
             fsx, fsy = _level(sin_c, cos_c, cage, shaft_angle[hs], factor, rot_sin, rot_cos, eps, p, dfx,
                               lv_s[lv], lv_c[lv], lv_gx[lv], lv_gy[lv], lv_h[lv])
             lv_fs[lv, 0] = fsx

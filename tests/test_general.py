@@ -1,0 +1,55 @@
+"""The general kernel against the slow reference (tests/naive_general.py) on every new term, and
+against the paper's fast kernel where both apply."""
+
+import numpy as np
+import pytest
+
+import naive_general
+from conftest import load_config
+from generator import simulate
+
+CASES = {
+    "ball+housing+slip+sine": ("cwru_ball", "model.slip_percent=5", "operating.speed_profile=sine",
+                               "operating.fluctuation_percent=5", "operating.fluctuation_hz=20"),
+    "inner+ramp": ("cwru_inner_race", "operating.speed_profile=ramp", "operating.speed_end_rpm=1000",
+                   "model.settle_s=0", "signal.duration_s=0.02", "transfer.housing=false"),
+    "outer+inner+ball, paper friction": ("cwru_outer_race", "fault.type=outer_race+inner_race+ball",
+                                         "model.friction_coefficient=0.1", "model.clearance_um=2",
+                                         "fault.position_deg=10"),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_general_kernel_matches_the_slow_reference(name):
+    cfg_name, *overrides = CASES[name]
+    model = simulate.prepare(load_config(cfg_name, *overrides))
+    n = 2500
+    fast = simulate.run_general_kernel(model, n)
+    walk = simulate.slip_walk(model, 1e3)
+    slow = naive_general.rk4(model, n, walk)
+    # the run must exercise the defects: some ball sees H > 0 within it
+    touched = any(h > 0 for i in range(0, n, 5) for _, h, _, _ in naive_general.excitation(i * model.dt, model, walk))
+    assert touched
+    scale = np.abs(slow).max(axis=0)
+    assert np.max(np.abs(fast - slow) / scale) < 1e-6
+
+
+def test_slip_offsets_are_used():
+    model = simulate.prepare(load_config("cwru_ball", "model.slip_percent=5"))
+    walk = simulate.slip_walk(model, 1e3)
+    assert np.std(np.diff(walk)) == pytest.approx(model.slip_sigma, rel=0.2)
+    still = simulate.prepare(load_config("cwru_ball", "model.slip_percent=0"))
+    a = simulate.run_general_kernel(model, 3000)
+    b = simulate.run_general_kernel(still, 3000)
+    assert np.max(np.abs(a - b)) > 0
+
+
+@pytest.mark.parametrize("overrides", [(), ("fault.type='none'", "fault.size_mm=0"),
+                                       ("model.deformation=false", "operating.speed_rpm=1000",
+                                        "fault.position_deg=30")])
+def test_general_kernel_reproduces_the_paper_kernel(overrides):
+    model = simulate.prepare(load_config("paper_1750rpm", *overrides))
+    assert model.paper_compatible
+    paper = simulate.run_paper_kernel(model, 20000)
+    gen = simulate.run_general_kernel(model, 20000)
+    assert np.max(np.abs(paper - gen[:, :4]) / np.abs(paper).max(axis=0)) < 1e-9
