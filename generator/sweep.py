@@ -7,8 +7,8 @@
   ``p`` from ``SeedSequence(seed, spawn_key=(DRAW_STREAM, p))``, so that nothing depends on the number
   of workers or on scheduling.
 * :func:`run_sweep` groups the records into shards of ``shard_size``, runs :func:`run_shard` on each
-  (serially in this process, on loky worker processes, or on a Dask cluster: the same function, the
-  same bytes) and keeps ``DIR/manifest.json`` (:mod:`generator.manifest`) up to date as shards
+  (serially in this process, on forked or loky worker processes, or on a Dask cluster: the same
+  function, the same bytes) and keeps ``DIR/manifest.json`` (:mod:`generator.manifest`) up to date as shards
   complete, so that an interrupted sweep resumes where it stopped.
 
 The physics is imported lazily, inside the functions that simulate, so that a fresh worker process
@@ -39,7 +39,11 @@ DRAW_STREAM = 0xD4A3
 
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
-BACKENDS = ("loky", "dask")
+BACKENDS = ("fork", "loky", "dask")
+DEFAULT_BACKEND = "fork" if sys.platform == "linux" else "loky"
+"""``fork`` workers inherit the driver's imported modules and loaded kernel and start in milliseconds;
+``loky`` workers are fresh interpreters (portable, each pays ~2-4 s of imports); ``dask`` runs on a
+Dask distributed cluster."""
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -240,7 +244,7 @@ Mapper = Callable[[Iterable[ShardTask]], Iterator[dict]]
 
 
 @contextmanager
-def workers(jobs: int, backend: str = "loky", scheduler: str | None = None) -> Iterator[Mapper]:
+def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = None) -> Iterator[Mapper]:
     """Start the workers (and their warm-up) on entry; yields ``map(tasks)``, which yields
     :func:`run_shard`'s results as tasks complete, with only a few tasks in flight (bounded memory)."""
     if backend == "dask":
@@ -251,7 +255,7 @@ def workers(jobs: int, backend: str = "loky", scheduler: str | None = None) -> I
                     for w in client.scheduler_info()["workers"]]
 
             def map_dask(tasks):
-                client.gather(warm)
+                map_dask.warmup_s = sum(client.gather(warm))
                 with parallel_config(backend="dask"):
                     parallel = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
                     yield from parallel(delayed(run_shard)(t) for t in tasks)
@@ -261,6 +265,10 @@ def workers(jobs: int, backend: str = "loky", scheduler: str | None = None) -> I
     if jobs == 1:
         yield lambda tasks: (run_shard(t) for t in tasks)
         return
+    if backend == "fork":
+        with _fork_pool(jobs) as map_fork:
+            yield map_fork
+        return
     from joblib import Parallel, delayed, parallel_config
 
     with parallel_config(backend="loky", inner_max_num_threads=1), \
@@ -268,11 +276,41 @@ def workers(jobs: int, backend: str = "loky", scheduler: str | None = None) -> I
         warm = parallel(delayed(init_worker)() for _ in range(jobs))  # dispatched now: overlaps the planning
 
         def map_loky(tasks):
-            for _ in warm:
-                pass
+            map_loky.warmup_s = sum(warm)
             yield from parallel(delayed(run_shard)(t) for t in tasks)
 
         yield map_loky
+
+
+@contextmanager
+def _fork_pool(jobs: int) -> Iterator[Mapper]:
+    """``jobs`` forked worker processes (POSIX) with at most ``2 jobs`` tasks in flight, results unordered.
+
+    The kernel is loaded here first and the workers are forked at once, before this process starts any
+    thread (progress bar, executor manager), so that they inherit a ready kernel and no held lock."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    warmup_s = init_worker()
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
+    try:
+        ready = [pool.submit(init_worker) for _ in range(jobs)]  # forks every worker now
+
+        def map_fork(tasks):
+            map_fork.warmup_s = warmup_s + sum(f.result() for f in ready)
+            pending = iter(tasks)
+            in_flight = {pool.submit(run_shard, t) for t in itertools.islice(pending, 2 * jobs)}
+            while in_flight:
+                done, in_flight = wait(in_flight, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = next(pending, None)
+                    if task is not None:
+                        in_flight.add(pool.submit(run_shard, task))
+                    yield future.result()
+
+        yield map_fork
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 @contextmanager
@@ -317,7 +355,7 @@ class SweepResult:
     wall_s: float = 0.0
     sim_s: float = 0.0  # summed over workers
     write_s: float = 0.0
-    startup_s: float = 0.0
+    startup_s: float = 0.0  # loading the kernel in each worker, summed
 
 
 @contextmanager
@@ -362,12 +400,12 @@ def _check_dir(out: Path, sha: str, overwrite: bool) -> dict | None:
     return None
 
 
-def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: str = "loky",
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: str = DEFAULT_BACKEND,
               scheduler: str | None = None, overwrite: bool = False, on_error: str = "fail",
               progress: bool = True, manifest_interval_s: float = 1.0) -> SweepResult:
     """Plan, simulate and publish a corpus into ``out_dir``, skipping the shards its manifest lists."""
     if backend not in BACKENDS:
-        raise ConfigError(f"--backend: expected 'loky' or 'dask', got {backend!r}")
+        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
     if on_error not in ("fail", "skip"):
         raise ConfigError(f"--on-error: expected 'fail' or 'skip', got {on_error!r}")
     if scheduler and backend != "dask":
@@ -421,6 +459,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
                         book.write(complete=False)
                         last_write = time.monotonic()
             finally:
+                result.startup_s += getattr(map_tasks, "warmup_s", 0.0)
                 bar.close()
                 result.complete = not stopped and len(book.shards) == pl.n_shards
                 book.write(complete=result.complete)  # last, and atomically

@@ -108,9 +108,12 @@ def test_reference_corpus_follows_the_plan(reference):
     assert len(set(seeds)) == N_TINY
 
 
-def test_jobs_2_gives_the_same_bytes(tiny_cfg, reference, tmp_path):
+@pytest.mark.parametrize("backend", ["fork", "loky"])
+def test_jobs_2_gives_the_same_bytes(backend, tiny_cfg, reference, tmp_path):
+    if backend == "fork" and sys.platform != "linux":
+        pytest.skip("fork workers are for Linux")
     out = tmp_path / "jobs2"
-    assert faultgen("sweep", tiny_cfg, "--out", out, "--jobs", 2, "--quiet") == 0
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--jobs", 2, "--backend", backend, "--quiet") == 0
     assert digest(out) == digest(reference)
 
 
@@ -147,7 +150,8 @@ def test_kill_9_then_resume_gives_the_uninterrupted_corpus(tmp_path):
     ref = tmp_path / "ref"
     assert faultgen("sweep", cfg, "--out", ref, "--quiet") == 0
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "generator", "sweep", str(cfg), "--out", str(out), "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-m", "generator", "sweep", str(cfg), "--out", str(out), "--quiet",
+                             "--jobs", "2"],
                             cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60

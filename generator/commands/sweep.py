@@ -13,8 +13,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="corpus folder (default: datasets/<name>/, name from the config)")
     p.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="worker processes (default 1: serial, in this process; -1: one per core)")
-    p.add_argument("--backend", choices=("loky", "dask"), default=None,
-                   help="loky worker processes (default) or Dask distributed")
+    p.add_argument("--backend", choices=("fork", "loky", "dask"), default=None,
+                   help="fork: worker processes forked from this one, ready in milliseconds (default on Linux); "
+                        "loky: fresh worker interpreters (default elsewhere); dask: a Dask distributed cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="Dask scheduler, e.g. tcp://host:8786 (implies --backend dask; without it, dask starts "
                         "a local cluster of --jobs processes)")
@@ -29,12 +30,18 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
     from pathlib import Path
 
     from ..errors import ConfigError
-    from ..sweep import load_spec, run_sweep
 
-    backend = args.backend or ("dask" if args.scheduler else "loky")
+    # one thread per process, set before numpy/numba load here, so that forked workers inherit it too
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from ..sweep import DEFAULT_BACKEND, load_spec, run_sweep
+
+    backend = args.backend or ("dask" if args.scheduler else DEFAULT_BACKEND)
     if args.scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
     spec = load_spec(args.config).with_shard_size(args.shard_size)
