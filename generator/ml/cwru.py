@@ -410,7 +410,7 @@ class CwruSource:
         recs = [f.record for f in kept]
         self.labels = np.asarray([r.label for r in recs], dtype=np.int64)
         self.columns: dict[str, np.ndarray] = {
-            "record": np.asarray([r.number for r in recs], dtype=np.int64),
+            "cwru_record": np.asarray([r.number for r in recs], dtype=np.int64),
             "file": np.asarray([f.path.name for f in kept], dtype=object),
             "format": np.asarray([f.format for f in kept], dtype=object),
             "fault_type": np.asarray([r.fault_type for r in recs], dtype=object),

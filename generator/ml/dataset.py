@@ -45,6 +45,8 @@ from . import CLASSES
 from ..shards import FILE_TYPE, TMP_PREFIX
 from . import transforms as T
 
+SAMPLE_KEYS = ("x", "y", "index", "record", "start")
+"""Keys of every sample; ``record`` is the dataset's record index (row of ``records``)."""
 _INHERITED: list[Any] = []  # handles opened before a fork: kept alive in the child, never used or closed
 
 
@@ -248,6 +250,8 @@ class WindowDataset(Dataset):
         if self.transform.needs_speed and "speed_rpm" not in self.records:
             raise ConfigError("the order-spectrum transform needs a speed_rpm column")
         for m in self.meta:
+            if m in SAMPLE_KEYS:
+                raise ConfigError(f"meta column {m!r}: clashes with a sample key ({', '.join(SAMPLE_KEYS)})")
             if m not in self.records:
                 raise ConfigError(f"meta column {m!r}: not in the data")
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-RECORD_FIELDS = ("record", "file", "fault_code", "defect_size_mils", "defect_size_mm", "load_hp", "speed_rpm",
+RECORD_FIELDS = ("cwru_record", "file", "fault_code", "defect_size_mils", "defect_size_mm", "load_hp", "speed_rpm",
                  "fs_native_hz", "channel")
 
 
@@ -99,7 +99,8 @@ def evaluate_dataset(model, ds, batch_size: int = 256, record_fields: Sequence[s
     prob, order, recs = predict(model, ds, batch_size=batch_size, num_workers=num_workers)
     info = {}
     for r in np.unique(recs):
-        info[int(r)] = {f: ds.records[f][r] for f in record_fields if f in ds.records}
+        info[int(r)] = {("record" if f == "cwru_record" else f): ds.records[f][r]
+                        for f in record_fields if f in ds.records}
     return metrics(ds.targets(order), prob, recs, ds.classes, info)
 
 

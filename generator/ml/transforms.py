@@ -11,7 +11,6 @@ from __future__ import annotations
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from scipy import signal as sps
 
 
 class Normalize:
@@ -39,6 +38,8 @@ class Normalize:
 
 def _envelope_amplitude(x: np.ndarray) -> np.ndarray:
     """One-sided amplitude spectrum of the Hilbert envelope (mean removed, Hann window), last axis."""
+    from scipy import signal as sps  # imported here: scipy.signal takes a second to import
+
     x = x - x.mean(axis=-1, keepdims=True)
     env = np.abs(sps.hilbert(x, axis=-1))
     env = env - env.mean(axis=-1, keepdims=True)

@@ -1,0 +1,255 @@
+"""The window Dataset over shards: index, targets, transforms, lazy per-process files, splits, loaders."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader
+
+from generator.errors import ConfigError
+from generator.ml import CLASSES
+from generator.ml import dataset as D
+from generator.ml import toy
+from generator.shards import read_records, write_records
+
+REPO = Path(__file__).resolve().parents[1]
+W = 2048
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory) -> Path:
+    """Two toy shards (16 records, 12000 samples, channels x/y) with a manifest."""
+    d = tmp_path_factory.mktemp("corpus")
+    files = [toy.write_toy_shard(d / f"shard-{i:05d}.h5", n_per_class=2, length=12000, seed=i) for i in range(2)]
+    toy.write_manifest(d, files)
+    return d
+
+
+@pytest.fixture(scope="module")
+def ds(corpus) -> D.WindowDataset:
+    return D.WindowDataset(corpus, window=W, stride=1024, meta=("speed_rpm",))
+
+
+def test_index_counts_and_window_content(corpus, ds):
+    assert ds.n_records == 16
+    per_record = (12000 - W) // 1024 + 1
+    assert len(ds) == 16 * per_record
+    assert ds.records["n_windows"].tolist() == [per_record] * 16
+    data = [read_records(corpus / f"shard-{i:05d}.h5") for i in range(2)]
+    for i in (0, 1, per_record - 1, per_record, len(ds) - 1):
+        rec, start = (int(v) for v in ds.locate(i))
+        src = data[rec // 8]
+        np.testing.assert_array_equal(ds.read_windows([i])[0], src["signal"][rec % 8, :, start:start + W])
+        sample = ds[i]
+        assert int(sample["record"]) == rec and int(sample["start"]) == start and int(sample["index"]) == i
+        assert int(sample["y"]) == CLASSES.index(src["classes"][src["label"][rec % 8]])
+    assert ds[-1]["index"] == len(ds) - 1
+    with pytest.raises(IndexError):
+        ds[len(ds)]
+
+
+def test_batched_access_equals_single(ds):
+    idx = [7, 0, 33, 7, 59]
+    batch = ds[idx]
+    assert batch["x"].shape == (5, 2, W) and batch["x"].dtype == torch.float32
+    for j, i in enumerate(idx):
+        single = ds[i]
+        assert torch.equal(batch["x"][j], single["x"])
+        assert batch["y"][j] == single["y"] and batch["speed_rpm"][j] == single["speed_rpm"]
+    items = ds.__getitems__(idx)
+    assert len(items) == 5 and torch.equal(items[2]["x"], ds[33]["x"])
+
+
+def test_metadata_and_targets_need_no_signal(corpus, monkeypatch):
+    def no_reads(*args, **kwargs):
+        raise AssertionError("signal read")
+
+    monkeypatch.setattr(D.ShardSource, "read", no_reads)
+    monkeypatch.setattr(D.ShardSource, "_open", no_reads)
+    ds = D.WindowDataset(corpus, window=W, target="defect_size_mm")
+    assert set(ds.records["class"]) == set(CLASSES)
+    assert ds.records["speed_rpm"].dtype == np.float64
+    assert len(ds.targets()) == len(ds)
+    assert len(ds.window_records()) == len(ds)
+    D.split_records(ds, seed=3)
+
+
+def test_targets_by_name(corpus):
+    ds = D.WindowDataset(corpus, window=W, target=["label", "defect_size_mm", "speed_rpm", "fault_type"],
+                         channels=["y"])
+    s = ds[9]
+    assert set(s["y"]) == {"label", "defect_size_mm", "speed_rpm", "fault_type"}
+    assert s["y"]["label"].dtype == torch.int64 and s["y"]["speed_rpm"].dtype == torch.float32
+    assert ds.target_classes["fault_type"] == ("ball", "inner_race", "none", "outer_race")
+    rec = int(s["record"])
+    assert float(s["y"]["speed_rpm"]) == ds.records["speed_rpm"][rec]
+    assert ds.target_classes["fault_type"][int(s["y"]["fault_type"])] == ds.records["fault_type"][rec]
+    assert s["x"].shape == (1, W)
+    with pytest.raises(ConfigError, match="target 'rpm': no such column"):
+        D.WindowDataset(corpus, window=W, target="rpm")
+    with pytest.raises(ConfigError, match="no channel 'z'"):
+        D.WindowDataset(corpus, window=W, channels=["z"])
+
+
+def test_corpus_folder_manifest_glob_and_several(tmp_path, corpus):
+    a, b = tmp_path / "a", tmp_path / "b"
+    f1 = toy.write_toy_shard(a / "one.h5", n_per_class=1, length=4096)
+    toy.write_toy_shard(a / "two.h5", n_per_class=1, length=4096)
+    assert [p.name for p in D.corpus_files(a)] == ["one.h5", "two.h5"]  # no manifest: *.h5
+    toy.write_manifest(a, [f1])
+    assert [p.name for p in D.corpus_files(a)] == ["one.h5"]  # the manifest decides
+    toy.write_toy_shard(b / "x.h5", n_per_class=1, length=4096)
+    ds = D.WindowDataset([a, b, corpus / "shard-00000.h5"], window=W)
+    assert ds.n_records == 4 + 4 + 8
+    for bad, msg in [(tmp_path / "nope", "no such file or folder"), (tmp_path, "no shards")]:
+        with pytest.raises(ConfigError, match=msg):
+            D.corpus_files(bad)
+
+
+def test_other_classes_error_or_skip(tmp_path):
+    sig = np.zeros((3, 1, 4096), np.float32)
+    write_records(tmp_path / "c.h5", sig, [0, 1, 0], ["normal", "compound"], ["y"], 12000.0,
+                  {"speed_rpm": [1797.0] * 3}, {}, "{}", "x")
+    with pytest.raises(ConfigError, match="class 'compound' is not one of"):
+        D.WindowDataset(tmp_path, window=W)
+    ds = D.WindowDataset(tmp_path, window=W, other="skip")
+    assert ds.n_skipped == 1 and len(ds) == 4 and ds.records["label"].tolist() == [0, -1, 0]
+
+
+def test_transforms(corpus):
+    ds = D.WindowDataset(corpus, window=W, channels=["y"], transform="normalize")
+    x = ds[list(range(len(ds)))]["x"].numpy()
+    np.testing.assert_allclose(x.mean(-1), 0, atol=1e-5)
+    np.testing.assert_allclose(x.std(-1), 1, atol=1e-4)
+    # envelope spectrum of an outer-race toy window peaks at BPFO = 3.5848 x shaft
+    env = D.WindowDataset(corpus, window=W, channels=["y"], transform="envelope", meta=("speed_rpm",))
+    order = D.WindowDataset(corpus, window=W, channels=["y"], transform={"name": "order", "max_order": 10,
+                                                                         "n_bins": 501})
+    outer = np.flatnonzero(env.targets() == CLASSES.index("outer_race"))
+    b = env[outer]
+    df = env.fs_hz / W
+    specs, rpms = b["x"][:, 0].numpy(), b["speed_rpm"].numpy()
+    assert specs.shape[1] == env.out_length
+    orders = np.linspace(0, 10, 501)
+    ospecs = order[outer]["x"][:, 0].numpy()
+    for rpm in (1797.0, 1750.0):  # window-averaged spectra, one speed at a time
+        spec = specs[rpms == rpm].mean(0)
+        bpfo = 3.5848 * rpm / 60
+        peak = (np.argmax(spec[3:]) + 3) * df  # above the DC leftovers
+        k = round(peak / bpfo)
+        assert k in (1, 2, 3) and abs(peak - k * bpfo) <= df  # a BPFO harmonic
+        assert spec[round(bpfo / df) - 1:round(bpfo / df) + 2].max() > 5 * np.median(spec)
+        ospec = ospecs[rpms == rpm].mean(0)  # the order spectrum has its lines at the same orders
+        peak = orders[np.argmax(ospec[20:]) + 20]
+        k = round(peak / 3.5848)
+        assert k in (1, 2, 3) and abs(peak - k * 3.5848) < 0.1 * k
+    assert set(ds.records["speed_rpm"]) == {1797.0, 1750.0}
+    with pytest.raises(ConfigError, match="unknown"):
+        D.WindowDataset(corpus, window=W, transform="wavelet")
+
+
+def test_h5py_path_equals_memory_map(corpus, ds):
+    h5 = D.WindowDataset(D.open_sources(corpus, mmap=False), window=W, stride=1024)
+    assert ds.sources[0].memory_mapped and not h5.sources[0].memory_mapped
+    idx = np.random.default_rng(0).permutation(len(ds))[:40].tolist() + [0, 1, 2, 3]
+    assert torch.equal(h5[idx]["x"], ds[idx]["x"])
+
+
+def test_handles_are_per_process(corpus):
+    ds = D.WindowDataset(D.open_sources(corpus, mmap=False), window=W)
+    before = ds[3]["x"]
+    src = ds.sources[0]
+    handle = src._h5
+    assert handle is not None and src._pid == os.getpid()
+    clone = pickle.loads(pickle.dumps(ds))  # what spawn does: no handle travels
+    assert clone.sources[0]._h5 is None and clone.sources[0]._pid is None
+    assert torch.equal(clone[3]["x"], before)
+    src._pid = -1  # as seen from a forked child: the parent's handle is set aside, never used or closed
+    assert torch.equal(ds[3]["x"], before)
+    assert src._h5 is not handle and handle in D._INHERITED and handle.id.valid
+    D._INHERITED.remove(handle)
+    handle.close()
+
+
+def _epoch(loader):
+    out = {}
+    for batch in loader:
+        for i, x in zip(batch["index"].tolist(), batch["x"]):
+            out[i] = x.clone()
+    return out
+
+
+@pytest.mark.parametrize("context", ["fork", "spawn"])
+def test_dataloader_two_persistent_workers(corpus, context):
+    ds = D.WindowDataset(D.open_sources(corpus, mmap=False), window=W, stride=1024, channels=["y"],
+                         transform="normalize")
+    ds[0]  # the parent holds an open h5py file before the workers start
+    expected = {i: ds[i]["x"] for i in range(len(ds))}
+    plain = DataLoader(ds, batch_size=8, shuffle=False, num_workers=2, persistent_workers=True,
+                       multiprocessing_context=context)
+    fast = D.make_loader(D.WindowDataset(corpus, window=W, stride=1024, channels=["y"], transform="normalize"),
+                         batch_size=8, shuffle=True, seed=1, num_workers=2, multiprocessing_context=context)
+    try:
+        for loader in (plain, fast):
+            for _ in range(2):  # persistent workers serve a second epoch
+                got = _epoch(loader)
+                assert sorted(got) == list(range(len(ds)))
+                for i, x in got.items():
+                    assert torch.equal(x, expected[i])
+    finally:
+        fast.close()
+    assert not Path(fast.pool.path).exists()
+
+
+def test_batch_sampler_deterministic_and_complete():
+    a = D.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
+    b = D.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
+    e0a, e0b = np.concatenate(list(a)), np.concatenate(list(b))
+    assert np.array_equal(e0a, e0b) and sorted(e0a) == list(range(100))
+    e1 = np.concatenate(list(a))
+    assert not np.array_equal(e0a, e1) and sorted(e1) == list(range(100))
+    assert len(a) == 7 and len(D.WindowBatchSampler(np.arange(100), 16, drop_last=True)) == 6
+
+
+def test_splits_by_record_and_group(tmp_path):
+    files = [toy.write_toy_shard(tmp_path / f"s{i}.h5", n_per_class=5, length=4096, seed=i,
+                                 speeds_rpm=(1797.0, 1772.0, 1750.0)) for i in range(2)]
+    toy.write_manifest(tmp_path, files)
+    ds = D.WindowDataset(tmp_path, window=W)
+    s1 = D.split_records(ds, (0.6, 0.2, 0.2), seed=7)
+    s2 = D.split_records(ds, (0.6, 0.2, 0.2), seed=7)
+    s3 = D.split_records(ds, (0.6, 0.2, 0.2), seed=8)
+    assert all(np.array_equal(s1[k], s2[k]) for k in s1)
+    assert any(not np.array_equal(s1[k], s3[k]) for k in s1)
+    allrec = np.concatenate(list(s1.values()))
+    assert sorted(allrec) == list(range(ds.n_records))  # each record on exactly one side
+    assert [len(s1[k]) for k in ("train", "val", "test")] == [24, 8, 8]
+    for k in s1:  # stratified: every class on every side
+        assert set(ds.records["label"][s1[k]]) == set(range(4))
+    win = D.split_windows(ds, (0.6, 0.2, 0.2), seed=7)
+    for k in win:
+        assert set(ds.window_records(win[k])) == set(s1[k])
+    g = D.split_records(ds, {"fit": 2, "hold": 1}, seed=0, group_by="speed_rpm", stratify=False)
+    speeds = {k: set(ds.records["speed_rpm"][v]) for k, v in g.items()}
+    assert not speeds["fit"] & speeds["hold"] and speeds["fit"] | speeds["hold"] == {1797.0, 1772.0, 1750.0}
+    with pytest.raises(ConfigError, match="group_by 'load'"):
+        D.split_records(ds, group_by="load")
+
+
+def test_benchmark_prints_its_figures(tmp_path):
+    out = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_dataloader.py"), "--gb", "0.01",
+                          "--windows", "1500", "--dir", str(tmp_path)], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    for key in ("windows_per_second_workers0=", "windows_per_second_workers2=",
+                "baseline_numpy_in_memory_windows_per_second="):
+        assert key in out
+        assert float(out.split(key)[1].split()[0]) > 0
+    assert json.loads((tmp_path / "manifest.json").read_text())["shards"]
