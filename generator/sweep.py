@@ -20,6 +20,7 @@ from __future__ import annotations
 import bisect
 import itertools
 import os
+import signal
 import sys
 import time
 from contextlib import contextmanager
@@ -292,7 +293,9 @@ def _fork_pool(jobs: int) -> Iterator[Mapper]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     warmup_s = init_worker()
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"))
+    # Ctrl-C reaches the driver, which stops dispatching; the workers finish their shard and exit
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=signal.signal,
+                               initargs=(signal.SIGINT, signal.SIG_IGN))
     try:
         ready = [pool.submit(init_worker) for _ in range(jobs)]  # forks every worker now
 
@@ -421,7 +424,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     cfg_json, sha = config_json(spec), config_sha256(spec)
     with _dir_lock(out):
         old = _check_dir(out, sha, overwrite)
-        with workers(jobs, backend, scheduler) as map_tasks:
+        finished = bool(old and old.get("complete"))  # nothing to simulate: start no worker
+        with workers(1 if finished else jobs, "loky" if finished else backend, scheduler) as map_tasks:
             pl = plan(spec)  # while the workers start
             for path in manifest.temp_files(out) + ([] if old else manifest.our_files(out)):
                 path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
@@ -432,7 +436,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
                                  resumed_from=book.adopt(old) if old else 0)
             book.write(complete=False)
             pending = [i for i in range(pl.n_shards) if i not in book.shards]
-            tasks = (ShardTask(str(out), i, *pl.shard_range(i),
+            tasks = (ShardTask(str(out.resolve()), i, *pl.shard_range(i),
                                tuple(pl.record_config(r) for r in range(*pl.shard_range(i))),
                                cfg_json, sha, on_error) for i in pending)
             stopped = False
