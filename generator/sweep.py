@@ -238,7 +238,7 @@ def run_shard(task: ShardTask) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------------
-# backends: the serial twin, loky worker processes, Dask; all behind one `map`
+# backends: the serial twin, forked or loky worker processes, Dask; all behind one `map`
 # ---------------------------------------------------------------------------------------------------
 
 Mapper = Callable[[Iterable[ShardTask]], Iterator[dict]]
@@ -274,7 +274,7 @@ def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = N
 
     with parallel_config(backend="loky", inner_max_num_threads=1), \
             Parallel(n_jobs=jobs, return_as="generator_unordered", batch_size=1, pre_dispatch="2*n_jobs") as parallel:
-        warm = parallel(delayed(init_worker)() for _ in range(jobs))  # dispatched now: overlaps the planning
+        warm = parallel(delayed(init_worker)() for _ in range(jobs))  # dispatched now, returns at once
 
         def map_loky(tasks):
             map_loky.warmup_s = sum(warm)
@@ -420,13 +420,15 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     cfg_json, sha = config_json(spec), config_sha256(spec)
+    if out.is_dir():
+        _check_dir(out, sha, overwrite)  # refuse early, before planning
+    pl = plan(spec)
+    out.mkdir(parents=True, exist_ok=True)
     with _dir_lock(out):
         old = _check_dir(out, sha, overwrite)
         finished = bool(old and old.get("complete"))  # nothing to simulate: start no worker
         with workers(1 if finished else jobs, "loky" if finished else backend, scheduler) as map_tasks:
-            pl = plan(spec)  # while the workers start
             for path in manifest.temp_files(out) + ([] if old else manifest.our_files(out)):
                 path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
             if old is None:
