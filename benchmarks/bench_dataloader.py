@@ -26,7 +26,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from generator.ml.dataset import WindowDataset, make_loader, open_sources  # noqa: E402
+from generator.ml.dataset import WindowDataset, open_sources  # noqa: E402
+from generator.ml.loader import make_loader  # noqa: E402
 from generator.ml.toy import write_manifest, write_noise_shard  # noqa: E402
 
 WINDOW = 2048

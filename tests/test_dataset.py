@@ -17,6 +17,8 @@ from torch.utils.data import DataLoader
 from generator.errors import ConfigError
 from generator.ml import CLASSES
 from generator.ml import dataset as D
+from generator.ml import loader as L
+from generator.ml import splits as S
 from generator.ml import toy
 from generator.shards import read_records, write_records
 
@@ -79,7 +81,7 @@ def test_metadata_and_targets_need_no_signal(corpus, monkeypatch):
     assert ds.records["speed_rpm"].dtype == np.float64
     assert len(ds.targets()) == len(ds)
     assert len(ds.window_records()) == len(ds)
-    D.split_records(ds, seed=3)
+    S.split_records(ds, seed=3)
 
 
 def test_targets_by_name(corpus):
@@ -195,7 +197,7 @@ def test_dataloader_two_persistent_workers(corpus, context):
     expected = {i: ds[i]["x"] for i in range(len(ds))}
     plain = DataLoader(ds, batch_size=8, shuffle=False, num_workers=2, persistent_workers=True,
                        multiprocessing_context=context)
-    fast = D.make_loader(D.WindowDataset(corpus, window=W, stride=1024, channels=["y"], transform="normalize"),
+    fast = L.make_loader(D.WindowDataset(corpus, window=W, stride=1024, channels=["y"], transform="normalize"),
                          batch_size=8, shuffle=True, seed=1, num_workers=2, multiprocessing_context=context)
     try:
         for loader in (plain, fast):
@@ -209,14 +211,27 @@ def test_dataloader_two_persistent_workers(corpus, context):
     assert not Path(fast.pool.path).exists()
 
 
+def test_shared_batch_slots_survive_a_slow_consumer(corpus):
+    import time
+
+    ds = D.WindowDataset(corpus, window=W, stride=512, channels=["x"])
+    loader = L.make_loader(ds, batch_size=4, num_workers=2, prefetch_factor=1, multiprocessing_context="fork")
+    try:
+        for batch in loader:
+            time.sleep(0.005)  # the workers run ahead as far as the DataLoader lets them
+            assert torch.equal(batch["x"], ds[batch["index"].numpy()]["x"])
+    finally:
+        loader.close()
+
+
 def test_batch_sampler_deterministic_and_complete():
-    a = D.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
-    b = D.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
+    a = L.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
+    b = L.WindowBatchSampler(np.arange(100), 16, shuffle=True, seed=5)
     e0a, e0b = np.concatenate(list(a)), np.concatenate(list(b))
     assert np.array_equal(e0a, e0b) and sorted(e0a) == list(range(100))
     e1 = np.concatenate(list(a))
     assert not np.array_equal(e0a, e1) and sorted(e1) == list(range(100))
-    assert len(a) == 7 and len(D.WindowBatchSampler(np.arange(100), 16, drop_last=True)) == 6
+    assert len(a) == 7 and len(L.WindowBatchSampler(np.arange(100), 16, drop_last=True)) == 6
 
 
 def test_splits_by_record_and_group(tmp_path):
@@ -224,9 +239,9 @@ def test_splits_by_record_and_group(tmp_path):
                                  speeds_rpm=(1797.0, 1772.0, 1750.0)) for i in range(2)]
     toy.write_manifest(tmp_path, files)
     ds = D.WindowDataset(tmp_path, window=W)
-    s1 = D.split_records(ds, (0.6, 0.2, 0.2), seed=7)
-    s2 = D.split_records(ds, (0.6, 0.2, 0.2), seed=7)
-    s3 = D.split_records(ds, (0.6, 0.2, 0.2), seed=8)
+    s1 = S.split_records(ds, (0.6, 0.2, 0.2), seed=7)
+    s2 = S.split_records(ds, (0.6, 0.2, 0.2), seed=7)
+    s3 = S.split_records(ds, (0.6, 0.2, 0.2), seed=8)
     assert all(np.array_equal(s1[k], s2[k]) for k in s1)
     assert any(not np.array_equal(s1[k], s3[k]) for k in s1)
     allrec = np.concatenate(list(s1.values()))
@@ -234,14 +249,14 @@ def test_splits_by_record_and_group(tmp_path):
     assert [len(s1[k]) for k in ("train", "val", "test")] == [24, 8, 8]
     for k in s1:  # stratified: every class on every side
         assert set(ds.records["label"][s1[k]]) == set(range(4))
-    win = D.split_windows(ds, (0.6, 0.2, 0.2), seed=7)
+    win = S.split_windows(ds, (0.6, 0.2, 0.2), seed=7)
     for k in win:
         assert set(ds.window_records(win[k])) == set(s1[k])
-    g = D.split_records(ds, {"fit": 2, "hold": 1}, seed=0, group_by="speed_rpm", stratify=False)
+    g = S.split_records(ds, {"fit": 2, "hold": 1}, seed=0, group_by="speed_rpm", stratify=False)
     speeds = {k: set(ds.records["speed_rpm"][v]) for k, v in g.items()}
     assert not speeds["fit"] & speeds["hold"] and speeds["fit"] | speeds["hold"] == {1797.0, 1772.0, 1750.0}
     with pytest.raises(ConfigError, match="group_by 'load'"):
-        D.split_records(ds, group_by="load")
+        S.split_records(ds, group_by="load")
 
 
 def test_benchmark_prints_its_figures(tmp_path):

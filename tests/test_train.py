@@ -62,7 +62,7 @@ def test_model_file_carries_what_applying_it_needs(model):
 
 
 def test_training_is_deterministic_from_the_seed(shard, tmp_path):
-    cfg = dict(epochs=1, batch_size=16, val_fraction=0.0)
+    cfg = dict(epochs=2, batch_size=16, val_fraction=0.0)
     state = torch.random.get_rng_state()
     a = train_on_corpora([shard], tmp_path / "a.pt", TrainConfig(seed=3, **cfg), progress=False, log=lambda m: None)
     assert torch.equal(torch.random.get_rng_state(), state)  # the caller's RNG is left alone
@@ -72,6 +72,13 @@ def test_training_is_deterministic_from_the_seed(shard, tmp_path):
     for k in a["state_dict"]:
         assert torch.equal(a["state_dict"][k], b["state_dict"][k]), k
     assert any(not torch.equal(a["state_dict"][k], c["state_dict"][k]) for k in a["state_dict"])
+    # regression: worker processes (persistent, so one DataLoader iterator for all epochs) once
+    # changed the dropout stream from the second epoch on
+    d = train_on_corpora([shard], tmp_path / "d.pt", TrainConfig(seed=3, num_workers=2, **cfg), progress=False,
+                         log=lambda m: None)
+    assert d["config_sha256"] == a["config_sha256"]
+    for k in a["state_dict"]:
+        assert torch.equal(a["state_dict"][k], d["state_dict"][k]), k
 
 
 def test_evaluate_on_real_records_and_a_mat_fixture(model, cwru_subset, tmp_path, capsys):

@@ -1,12 +1,16 @@
 """Machine learning on faultgen corpora and real CWRU records.
 
 * :mod:`generator.ml.dataset` -- a map-style torch ``Dataset`` of fixed-length windows over shards,
-  corpus folders or CWRU records (one code path for both), and leakage-free splits by record;
+  corpus folders or CWRU records (one code path for both);
+* :mod:`generator.ml.splits` -- leakage-free, seeded splits by record or parameter group;
+* :mod:`generator.ml.loader` -- batched loading with worker processes (``make_loader``);
 * :mod:`generator.ml.cwru` -- the CWRU registry and loaders for the official ``.mat`` files and the
   ``.npz`` re-packaging (torch-free);
 * :mod:`generator.ml.transforms` -- per-window normalisation, envelope and order spectra (numpy);
 * :mod:`generator.ml.model`, :mod:`generator.ml.train`, :mod:`generator.ml.evaluate` -- the baseline
-  1-D CNN, its training loop and checkpoint, and the evaluation on CWRU records.
+  1-D CNN, its training loop and model file, and the evaluation on CWRU records;
+* :mod:`generator.ml.cwru_download` -- ``faultgen cwru download``; :mod:`generator.ml.toy` -- toy
+  corpora for tests and benchmarks.
 
 Nothing is imported here, so ``import generator.ml.cwru`` does not pull in torch.
 """

@@ -394,7 +394,7 @@ class CwruSource:
         self.name = f"cwru:{self.directory}"
         self.channels = (self.channel,)
         self.classes = tuple(CLASSES)
-        kept, lengths, rpm, keys = [], [], [], []
+        kept, lengths, rpm = [], [], []
         self.skipped: list[str] = []
         for f in files:
             n = channel_length(f, self.channel)

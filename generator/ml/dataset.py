@@ -23,7 +23,7 @@ Processes
 Samples
     ``ds[i]`` is a dict ``{"x": float32 [channels, n], "y": target, "index", "record", "start"}`` plus the
     ``meta`` columns asked for; ``ds[[i, j, ...]]`` is the same dict batched (one read per record),
-    which :func:`make_loader` uses to skip per-window Python overhead.  ``__getitems__`` makes the
+    which :func:`generator.ml.loader.make_loader` uses to skip per-window Python overhead.  ``__getitems__`` makes the
     default ``DataLoader(ds, batch_size=...)`` batch reads too.
 """
 
@@ -31,14 +31,13 @@ from __future__ import annotations
 
 import json
 import os
-import weakref
 from pathlib import Path
-from typing import Any, Iterable, Mapping, NamedTuple, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import h5py
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset, get_worker_info
+from torch.utils.data import Dataset
 
 from ..errors import ConfigError
 from . import CLASSES
@@ -164,7 +163,7 @@ def corpus_files(path: str | Path) -> list[Path]:
     if manifest.is_file():
         try:
             entries = json.loads(manifest.read_text())["shards"]
-            files = [path / e["file"] for e in entries]
+            files = [path / e["file"] for e in entries if e.get("file")]
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError(f"{manifest}: not a corpus manifest ({exc})") from None
         missing = [f.name for f in files if not f.is_file()]
@@ -434,245 +433,3 @@ def cwru_dataset(directory=None, channel: str = "DE", fs_hz: float = 12000.0, re
     if not src.n_records:
         raise ConfigError(f"{src.directory}: no CWRU records with a {src.channel} channel")
     return WindowDataset([src], **kwargs)
-
-
-# --- splits ---------------------------------------------------------------------------------------
-
-def split_records(ds: WindowDataset, fractions: Sequence[float] | Mapping[str, float] = (0.8, 0.1, 0.1),
-                  seed: int = 0, group_by: str | Sequence[str] | None = None,
-                  stratify: bool = True) -> dict[str, np.ndarray]:
-    """Assign whole records (or whole parameter groups) to splits; returns {split: record indices}.
-
-    Deterministic from ``seed`` and leakage-free: every window of a record, and with ``group_by``
-    every record sharing those column values (e.g. ``"speed_rpm"`` or ``["defect_size_mm", "seed"]``),
-    is on one side.  Groups are shuffled and handed, one by one, to the split furthest below its
-    share of windows; with ``stratify`` this is done class by class (a group counts for the class of
-    its first record), so every split sees every class when there are enough groups.
-    ``fractions``: 3 numbers -> train/val/test, 2 -> train/val, or a {name: fraction} dict.
-    """
-    if isinstance(fractions, Mapping):
-        names, fr = list(fractions), np.array(list(fractions.values()), dtype=float)
-    else:
-        fr = np.array(fractions, dtype=float)
-        names = {1: ["train"], 2: ["train", "val"], 3: ["train", "val", "test"]}.get(len(fr))
-        if names is None:
-            raise ConfigError("fractions: give 1-3 numbers or a {name: fraction} dict")
-    if (fr < 0).any() or fr.sum() <= 0:
-        raise ConfigError(f"fractions {list(fr)}: must be >= 0 with a positive sum")
-    fr = fr / fr.sum()
-    n = ds.n_records
-    if group_by is None:
-        keys = [(int(s), int(r)) for s, r in zip(ds.records["source"], ds.records["row"])]
-    else:
-        cols = [group_by] if isinstance(group_by, str) else list(group_by)
-        for c in cols:
-            if c not in ds.records:
-                raise ConfigError(f"group_by {c!r}: no such column")
-        keys = [tuple(repr(ds.records[c][i].item() if hasattr(ds.records[c][i], "item") else ds.records[c][i])
-                      for c in cols) for i in range(n)]
-    groups: dict[Any, list[int]] = {}
-    for i, k in enumerate(keys):
-        groups.setdefault(k, []).append(i)
-    group_list = [groups[k] for k in sorted(groups)]
-    weight = ds.records["n_windows"].astype(float)
-    label = ds.records["label"]
-    strata = sorted({int(label[g[0]]) for g in group_list}) if stratify else [None]
-    rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
-    out: dict[str, list[int]] = {name: [] for name in names}
-    for stratum in strata:
-        members = [g for g in group_list if stratum is None or int(label[g[0]]) == stratum]
-        got = np.zeros(len(names))
-        total = sum(weight[g].sum() for g in members) or 1.0
-        for j in rng.permutation(len(members)):
-            g = members[j]
-            k = int(np.argmax(fr * total - got))
-            out[names[k]].extend(g)
-            got[k] += max(weight[g].sum(), 1e-9)
-    return {name: np.array(sorted(v), dtype=np.int64) for name, v in out.items()}
-
-
-def split_windows(ds: WindowDataset, *args, **kwargs) -> dict[str, np.ndarray]:
-    """:func:`split_records`, returned as window indices of each split."""
-    return {name: ds.record_windows(recs) for name, recs in split_records(ds, *args, **kwargs).items()}
-
-
-# --- loading --------------------------------------------------------------------------------------
-
-class WindowBatchSampler:
-    """Batches of window indices (numpy arrays), reshuffled every epoch from ``seed`` and the epoch."""
-
-    def __init__(self, indices, batch_size: int = 256, shuffle: bool = False, seed: int = 0,
-                 drop_last: bool = False):
-        self.indices = np.asarray(indices, dtype=np.int64)
-        self.batch_size = int(batch_size)
-        self.shuffle = shuffle
-        self.seed = int(seed)
-        self.drop_last = drop_last
-        self.epoch = 0
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = int(epoch)
-
-    def __iter__(self):
-        idx = self.indices
-        if self.shuffle:
-            rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.epoch,)))
-            idx = idx[rng.permutation(len(idx))]
-        self.epoch += 1
-        n = len(idx)
-        stop = n - n % self.batch_size if self.drop_last else n
-        for i in range(0, stop, self.batch_size):
-            yield idx[i:i + self.batch_size]
-
-    def __len__(self) -> int:
-        n = len(self.indices)
-        return n // self.batch_size if self.drop_last else -(-n // self.batch_size)
-
-
-class _SlotRef(NamedTuple):
-    """A batch's ``x`` left in slot ``slot`` of the loader's shared buffer (see :class:`_BatchPool`)."""
-
-    slot: int
-    shape: tuple
-    dtype: str
-
-
-class _BatchPool:
-    """A ring of batch-sized slots in one shared file (``/dev/shm`` where there is one).
-
-    Worker ``w`` writes its ``k``-th batch into slot ``w * per_worker + k % per_worker`` and sends only
-    the slot number; the main process copies the batch out as soon as it receives it.  The DataLoader
-    keeps at most ``prefetch_factor * num_workers`` batches dispatched and not yet handed out (it
-    dispatches a new one as it hands one out), so ``per_worker = prefetch_factor * num_workers + 2``
-    slots are never overwritten before they are read.  Why: a fresh shared segment per batch (torch's
-    default) or a pickle through the worker's pipe costs 10-15 ms per 2 MB batch on this machine, a
-    reused buffer 0.1 ms.
-    """
-
-    def __init__(self, slot_bytes: int, n_workers: int, per_worker: int):
-        import tempfile
-
-        self.slot_bytes = int(slot_bytes)
-        self.per_worker = int(per_worker)
-        self.n_slots = n_workers * self.per_worker
-        shm = Path("/dev/shm")
-        fd, name = tempfile.mkstemp(prefix="faultgen-batches-", dir=shm if shm.is_dir() else None)
-        os.ftruncate(fd, self.n_slots * self.slot_bytes)
-        os.close(fd)
-        self.path = name
-        self._pid: int | None = None
-        self._buf: np.ndarray | None = None
-        self._counter = 0
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state.update(_pid=None, _buf=None, _counter=0)
-        return state
-
-    def buffer(self) -> np.ndarray:
-        if self._pid != os.getpid():
-            self._buf = np.memmap(self.path, dtype=np.uint8, mode="r+", shape=(self.n_slots * self.slot_bytes,))
-            self._pid, self._counter = os.getpid(), 0
-        return self._buf
-
-    def view(self, slot: int, shape, dtype) -> np.ndarray:
-        n = int(np.prod(shape)) * np.dtype(dtype).itemsize
-        start = slot * self.slot_bytes
-        return self.buffer()[start:start + n].view(dtype).reshape(shape)
-
-    def put(self, x: np.ndarray, worker_id: int) -> _SlotRef | np.ndarray:
-        if x.nbytes > self.slot_bytes:
-            return x
-        buf = self.buffer()  # resets the counter in a new process
-        slot = worker_id * self.per_worker + self._counter % self.per_worker
-        self._counter += 1
-        self.view(slot, x.shape, x.dtype)[...] = x
-        del buf
-        return _SlotRef(slot, tuple(x.shape), x.dtype.str)
-
-    def take(self, ref: _SlotRef) -> np.ndarray:
-        return np.array(self.view(ref.slot, ref.shape, ref.dtype))
-
-    def remove(self) -> None:
-        self._buf = None
-        try:
-            os.unlink(self.path)
-        except FileNotFoundError:
-            pass
-
-
-class _NumpyBatches(Dataset):
-    """``ds[batch]`` as numpy arrays for the workers; ``x`` goes through the pool when there is one."""
-
-    def __init__(self, ds: WindowDataset, pool: _BatchPool | None = None):
-        self.ds = ds
-        self.pool = pool
-
-    def __len__(self) -> int:
-        return len(self.ds)
-
-    def __getitem__(self, index):
-        batch = self.ds.get_batch(index, as_numpy=True)
-        info = get_worker_info()
-        if self.pool is not None and info is not None:
-            batch["x"] = self.pool.put(batch["x"], info.id)
-        return batch
-
-
-def _identity(batch):
-    return batch
-
-
-class BatchLoader:
-    """Iterates a DataLoader of whole batches and hands them out as tensors (see :func:`make_loader`)."""
-
-    def __init__(self, loader: DataLoader, sampler: WindowBatchSampler, pool: _BatchPool | None = None):
-        self.loader = loader
-        self.sampler = sampler
-        self.pool = pool
-        self._finalizer = weakref.finalize(self, pool.remove) if pool is not None else None
-
-    def __iter__(self):
-        for batch in self.loader:
-            if isinstance(batch["x"], _SlotRef):
-                batch["x"] = self.pool.take(batch["x"])
-            yield _to_torch(batch)
-
-    def __len__(self) -> int:
-        return len(self.sampler)
-
-    def close(self) -> None:
-        """Stop persistent workers and remove the shared buffer (also done when garbage-collected)."""
-        it = getattr(self.loader, "_iterator", None)
-        if it is not None and hasattr(it, "_shutdown_workers"):
-            it._shutdown_workers()
-        self.loader._iterator = None
-        if self._finalizer is not None:
-            self._finalizer()
-
-
-def make_loader(ds: WindowDataset, indices=None, batch_size: int = 256, shuffle: bool = False, seed: int = 0,
-                num_workers: int = 0, persistent_workers: bool | None = None, multiprocessing_context=None,
-                drop_last: bool = False, prefetch_factor: int = 2, **kwargs) -> BatchLoader:
-    """Batches of windows ``indices`` (default all) as dicts of tensors, read a whole batch at a time.
-
-    The fast path for training and evaluation: each batch is one ``ds.get_batch`` call (one read per
-    record or window, the transform vectorised over the batch), done in ``num_workers`` worker
-    processes (``persistent_workers`` by default), whose ``x`` comes back through a reused shared
-    buffer (:class:`_BatchPool`).  Shuffling is deterministic from ``seed`` and the epoch
-    (:class:`WindowBatchSampler`).  Extra keyword arguments go to :class:`torch.utils.data.DataLoader`.
-    """
-    sampler = WindowBatchSampler(np.arange(len(ds)) if indices is None else indices, batch_size, shuffle,
-                                 seed, drop_last)
-    if persistent_workers is None:
-        persistent_workers = num_workers > 0
-    pool = None
-    extra = dict(kwargs)
-    if num_workers > 0:
-        slot = batch_size * len(ds.channels) * ds.out_length * 4
-        pool = _BatchPool(slot, num_workers, prefetch_factor * num_workers + 2)
-        extra.update(prefetch_factor=prefetch_factor, persistent_workers=persistent_workers,
-                     multiprocessing_context=multiprocessing_context)
-    loader = DataLoader(_NumpyBatches(ds, pool), batch_size=None, sampler=sampler, collate_fn=_identity,
-                        num_workers=num_workers, **extra)
-    return BatchLoader(loader, sampler, pool)

@@ -29,7 +29,9 @@ from torch import nn
 from .. import __version__
 from ..errors import ConfigError
 from . import CLASSES
-from .dataset import WindowDataset, corpus_files, make_loader, open_sources, split_records
+from .dataset import WindowDataset, corpus_files, open_sources
+from .loader import make_loader
+from .splits import split_records
 from .model import arch_for, build_model, n_parameters
 
 MODEL_FORMAT = "faultgen-model"
@@ -172,7 +174,8 @@ def bearing_info(ds: WindowDataset) -> dict[str, Any]:
 def make_checkpoint(model: nn.Module, ds: WindowDataset, config: TrainConfig, history: list[dict],
                     data: list[dict], split: dict[str, int]) -> dict[str, Any]:
     train_config = asdict(config)
-    identity = {"train_config": train_config, "data": data}
+    # execution details that do not change the result stay out of the hash
+    identity = {"train_config": {k: v for k, v in train_config.items() if k != "num_workers"}, "data": data}
     meta = {
         "format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
         "classes": list(ds.classes), "window": ds.window, "stride": ds.stride, "fs_hz": ds.fs_hz,
