@@ -1,6 +1,8 @@
 """Sweep throughput: the same corpus of one-second 12 kHz records with --jobs 1 and --jobs 2, in one run.
 
-    .venv/bin/python benchmarks/bench_sweep.py [--records 200] [--shard-size 10] [--keep DIR]
+    .venv/bin/python benchmarks/bench_sweep.py [--records 200] [--shard-size 20] [--no-loky] [--keep DIR]
+
+``--jobs 2`` runs on the default backend (``fork`` on Linux) and, for comparison, on ``loky``.
 
 Each sweep runs in a fresh Python process (as `faultgen sweep` would) through ``generator.sweep.run_sweep``,
 which reports how its time was spent.  Printed figures:
@@ -66,7 +68,7 @@ import generator.simulate  # the imports every faultgen process pays once (repor
 from generator.sweep import load_spec, run_sweep
 import_s = time.perf_counter() - t0
 spec = load_spec(sys.argv[1])
-res = run_sweep(spec, sys.argv[2], jobs=int(sys.argv[3]), progress=False, overwrite=True)
+res = run_sweep(spec, sys.argv[2], jobs=int(sys.argv[3]), backend=sys.argv[4], progress=False, overwrite=True)
 out = {k: getattr(res, k) for k in ("n_records", "n_failed", "wall_s", "sim_s", "write_s", "startup_s")}
 out["process_s"] = time.perf_counter() - t0
 out["import_s"] = import_s
@@ -74,13 +76,15 @@ print("RESULT " + json.dumps(out))
 """
 
 
-def run(cfg: Path, out: Path, jobs: int) -> dict:
+def run(cfg: Path, out: Path, jobs: int, backend: str) -> dict:
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(cfg), str(out), str(jobs)], cwd=ROOT,
-                          capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(cfg), str(out), str(jobs), backend], cwd=ROOT,
+                          capture_output=True, text=True,
+                          env={**os.environ, **{v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                                                 "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")}})
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        sys.exit(f"sweep --jobs {jobs} failed:\n{proc.stderr}")
+        sys.exit(f"sweep --jobs {jobs} --backend {backend} failed:\n{proc.stderr}")
     line = next(l for l in proc.stdout.splitlines() if l.startswith("RESULT "))
     res = json.loads(line[len("RESULT "):])
     res["cli_s"] = wall
@@ -90,7 +94,9 @@ def run(cfg: Path, out: Path, jobs: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--records", type=int, default=200, help="records (rounded up to a multiple of 16)")
-    ap.add_argument("--shard-size", type=int, default=10)
+    ap.add_argument("--shard-size", type=int, default=20)
+    ap.add_argument("--no-loky", dest="loky", action="store_false",
+                    help="skip the extra --jobs 2 run on the loky backend")
     ap.add_argument("--keep", metavar="DIR", help="keep the corpora under DIR (default: a temporary folder)")
     args = ap.parse_args()
     draws = -(-args.records // 16)
@@ -99,16 +105,23 @@ def main() -> None:
     try:
         cfg = work / "bench.toml"
         cfg.write_text(CONFIG.format(shard_size=args.shard_size, draws=draws))
+        # compile the kernel into numba's on-disk cache first: a one-off per kernel version, not per sweep
+        subprocess.run([sys.executable, "-c", "from generator.sweep import init_worker; init_worker()"], cwd=ROOT,
+                       check=True)
         load0 = os.getloadavg()[0]
-        r1 = run(cfg, work / "jobs1", 1)
-        r2 = run(cfg, work / "jobs2", 2)
+        from generator.sweep import DEFAULT_BACKEND
+
+        r1 = run(cfg, work / "jobs1", 1, DEFAULT_BACKEND)
+        r2 = run(cfg, work / "jobs2", 2, DEFAULT_BACKEND)
+        rl = run(cfg, work / "jobs2_loky", 2, "loky") if args.loky and DEFAULT_BACKEND != "loky" else None
         load1 = os.getloadavg()[0]
         from generator.shards import file_sha256
 
         def digest(d):
             return {p.name: file_sha256(p) for p in sorted(d.iterdir())}
 
-        identical = digest(work / "jobs1") == digest(work / "jobs2")
+        identical = digest(work / "jobs1") == digest(work / "jobs2") and \
+            (rl is None or digest(work / "jobs1") == digest(work / "jobs2_loky"))
         n = r1["n_records"]
         rps1, rps2 = n / r1["wall_s"], n / r2["wall_s"]
         cli1, cli2 = n / r1["cli_s"], n / r2["cli_s"]
@@ -116,8 +129,9 @@ def main() -> None:
         overhead_all = 100 * (r1["cli_s"] - r1["sim_s"]) / r1["cli_s"]
         print(f"records={n} record_s=1.0 fs_hz=12000 shard_size={args.shard_size} cpus={os.cpu_count()}")
         print(f"load_average_1min={load0:.2f} (before) {load1:.2f} (after)")
-        for jobs, r in ((1, r1), (2, r2)):
-            print(f"jobs{jobs}: sweep_s={r['wall_s']:.2f} cli_s={r['cli_s']:.2f} simulate_s={r['sim_s']:.2f} "
+        runs = [("jobs1", r1), (f"jobs2 ({DEFAULT_BACKEND})", r2)] + ([("jobs2 (loky)", rl)] if rl else [])
+        for name, r in runs:
+            print(f"{name}: sweep_s={r['wall_s']:.2f} cli_s={r['cli_s']:.2f} simulate_s={r['sim_s']:.2f} "
                   f"write_s={r['write_s']:.2f} kernel_load_s={r['startup_s']:.2f} import_s={r['import_s']:.2f} "
                   f"ms_per_record={1000 * r['sim_s'] / n:.1f}")
         print(f"records_per_second_jobs1={rps1:.2f}")
@@ -126,6 +140,10 @@ def main() -> None:
         print(f"write_overhead_percent={overhead:.2f}")
         print(f"records_per_second_jobs1_cli={cli1:.2f} records_per_second_jobs2_cli={cli2:.2f} "
               f"parallel_efficiency_cli={cli2 / (2 * cli1):.3f} overhead_with_startup_percent={overhead_all:.2f}")
+        if rl:
+            rpsl, clil = n / rl["wall_s"], n / rl["cli_s"]
+            print(f"records_per_second_jobs2_loky={rpsl:.2f} parallel_efficiency_loky={rpsl / (2 * rps1):.3f} "
+                  f"parallel_efficiency_loky_cli={clil / (2 * cli1):.3f}")
         print(f"byte_identical={identical}")
         if not identical:
             sys.exit("the --jobs 1 and --jobs 2 corpora differ")
