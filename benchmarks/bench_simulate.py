@@ -1,0 +1,107 @@
+"""CPU milliseconds per simulated second of the numba kernels, against scipy's solve_ivp, on one core.
+
+    python benchmarks/bench_simulate.py [--repeats 5] [--scipy-span 0.01]
+
+Measures, in one run, pinned to one core with one numba thread:
+
+* the paper's model (paper-6205 preset, 1750 rpm, 500 N, 0.2 mm outer-race defect, dt = 1e-5 s) with
+  the fast 2-DOF kernel (what `faultgen simulate configs/paper_1750rpm.toml` runs);
+* the same model through the general kernel (for comparison);
+* the richest model: CWRU drive-end bearing with a housing and sensor resonator, a ball defect and
+  1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel;
+* the baseline: scipy.integrate.solve_ivp (RK45, max_step = dt) on the same equations of the paper's
+  model (the slow reference right-hand side of tests/naive.py), over a short span scaled to one
+  simulated second (solve_ivp takes about a minute per simulated second).
+
+The kernels are timed with time.process_time over one simulated second (1e5 steps), best of
+--repeats runs after a warm-up; the figures are CPU time of the integration only (no resampling).
+The last lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simulated_second=` and
+`scipy_ms_per_simulated_second=`.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def best_ms_per_second(fn, model, n_steps: int, repeats: int) -> float:
+    fn(model, 1000)  # warm-up (compilation or cache load)
+    times = []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        fn(model, n_steps)
+        times.append(time.process_time() - t0)
+    return min(times) * 1000 / (n_steps * model.dt)
+
+
+def scipy_ms_per_second(model, span_s: float) -> float:
+    import naive
+    from scipy.integrate import solve_ivp
+
+    t0 = time.process_time()
+    sol = solve_ivp(lambda t, s: naive.derivative(t, s, model), (0.0, span_s), model.state0, method="RK45",
+                    max_step=model.dt, rtol=1e-6, atol=1e-12)
+    elapsed = time.process_time() - t0
+    if not sol.success:
+        raise RuntimeError(sol.message)
+    return elapsed * 1000 / span_s
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--scipy-span", type=float, default=0.01, help="simulated seconds for solve_ivp")
+    args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+
+    import numba
+
+    from generator import config
+    from generator.simulate import prepare, run_general_kernel, run_paper_kernel
+
+    paper = prepare(config.load(ROOT / "configs/paper_1750rpm.toml"))
+    full = prepare(config.load(ROOT / "configs/cwru_ball.toml"))
+    assert paper.paper_compatible and not full.paper_compatible and full.housing and full.slip_sigma > 0
+    n = int(round(1.0 / paper.dt))
+    print(f"machine: {cpu_model()}, {os.cpu_count()} CPUs, pinned to 1; Python {platform.python_version()}, "
+          f"numba {numba.__version__}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}")
+    print(f"kernels: best of {args.repeats} x 1 simulated second ({n} RK4 steps, dt = {paper.dt:g} s), CPU time")
+    numba_ms = best_ms_per_second(run_paper_kernel, paper, n, args.repeats)
+    print(f"paper model, fast 2-DOF kernel:               {numba_ms:9.2f} ms per simulated second")
+    general_ms = best_ms_per_second(run_general_kernel, paper, n, args.repeats)
+    print(f"paper model, general kernel:                  {general_ms:9.2f} ms per simulated second")
+    full_ms = best_ms_per_second(run_general_kernel, full, n, args.repeats)
+    print(f"richest model (housing, ball defect, slip):   {full_ms:9.2f} ms per simulated second")
+    scipy_ms = scipy_ms_per_second(paper, args.scipy_span)
+    print(f"paper model, solve_ivp RK45 (max_step = dt):  {scipy_ms:9.0f} ms per simulated second "
+          f"(measured over {args.scipy_span:g} s, scaled)")
+    print(f"speed-up of the fast kernel over solve_ivp: {scipy_ms / numba_ms:.0f}x")
+    print(f"full_model_ms_per_simulated_second={full_ms:.3f}")
+    print(f"numba_ms_per_simulated_second={numba_ms:.3f}")
+    print(f"scipy_ms_per_simulated_second={scipy_ms:.1f}")
+
+
+if __name__ == "__main__":
+    main()
