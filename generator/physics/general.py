@@ -41,8 +41,9 @@ OUTER, INNER, BALL = 0, 1, 2
 # indices into the scalar parameter vector ``p``
 P_MASS, P_DAMPING, P_K, P_EXP, P_CLEAR, P_MU, P_FX, P_FY = 0, 1, 2, 3, 4, 5, 6, 7
 P_MH, P_KH, P_CH, P_MR, P_KR, P_CR = 8, 9, 10, 11, 12, 13
-P_CAGE_RATIO, P_SPIN_RATIO, P_RUNAWAY, P_BALL_R, P_SHAFT0 = 14, 15, 16, 17, 18
-N_PARAMS = 19
+P_CAGE_RATIO, P_SPIN_RATIO, P_RUNAWAY, P_BALL_R = 14, 15, 16, 17
+P_INV_M, P_INV_MH, P_INV_MR = 18, 19, 20  # 1/m, 1/m_h, 1/m_r (filled in by integrate_general)
+N_PARAMS = 21
 
 # columns of the defect table ``dfx`` (one row per defect)
 D_KIND, D_LEAD, D_HALF, D_BODY_R, D_RACE_R, D_SIGMA, D_DELTA, D_DEPTH, D_FIMP, D_ETA, D_BALL = range(11)
@@ -200,16 +201,16 @@ def _deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, sin_c, cos_c, rot_s
     sum_y = fsy + qc - mu * qs
     damp_x = p[P_DAMPING] * rel_vx
     damp_y = p[P_DAMPING] * rel_vy
-    inv_m = 1.0 / p[P_MASS]
+    inv_m = p[P_INV_M]
     ax = (p[P_FX] - damp_x - sum_x) * inv_m
     ay = (p[P_FY] - damp_y - sum_y) * inv_m
     if not housing:
         return ax, ay, 0.0, 0.0, 0.0, 0.0
     fr_x = p[P_KR] * (xh - rx) + p[P_CR] * (vxh - vrx)
     fr_y = p[P_KR] * (yh - ry) + p[P_CR] * (vyh - vry)
-    axh = (sum_x + damp_x - p[P_KH] * xh - p[P_CH] * vxh - fr_x) / p[P_MH]
-    ayh = (sum_y + damp_y - p[P_KH] * yh - p[P_CH] * vyh - fr_y) / p[P_MH]
-    return ax, ay, axh, ayh, fr_x / p[P_MR], fr_y / p[P_MR]
+    axh = (sum_x + damp_x - p[P_KH] * xh - p[P_CH] * vxh - fr_x) * p[P_INV_MH]
+    ayh = (sum_y + damp_y - p[P_KH] * yh - p[P_CH] * vyh - fr_y) * p[P_INV_MH]
+    return ax, ay, axh, ayh, fr_x * p[P_INV_MR], fr_y * p[P_INV_MR]
 
 
 @njit(inline="always", error_model="numpy")
@@ -273,6 +274,10 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     pitch = two_pi / n
     cage_ratio = p[P_CAGE_RATIO]
     omega0 = shaft_speed[0]
+    p = p.copy()
+    p[P_INV_M] = 1.0 / p[P_MASS]
+    p[P_INV_MH] = 1.0 / p[P_MH]
+    p[P_INV_MR] = 1.0 / p[P_MR]
     # per-ball offsets: revolution r_j counts passes of the top (phi_j = pi)
     eps = np.empty(n)
     rev = np.empty(n, dtype=np.int64)
