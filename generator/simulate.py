@@ -329,7 +329,7 @@ def record_params(model: Model, seed: int) -> dict[str, Any]:
     out["seed"] = seed
     out.update(model.frequencies)
     out["delta_o_um"] = model.delta_o * 1e6
-    out["impact_force_n"] = model.f_impact
+    out["impact_force_n"] = max((row["fimp"] for row in model.defects), default=0.0)
     return out
 
 
