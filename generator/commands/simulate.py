@@ -23,11 +23,15 @@ def run(args: argparse.Namespace) -> int:
     record = simulate(cfg)
     save(args.out, [record], config.to_json(cfg), config.sha256(cfg))
     if args.plot:
+        from ..params import parse_fault_type
         from ..plots import record_figure, save_figure
 
         ch = record.channels.index("y")
         p = record.params
-        lines = {"BPFO": p["bpfo_hz"]} if cfg["fault.type"] in ("outer_race", "none") else {}
+        kinds = parse_fault_type(cfg["fault.type"]) or ("outer_race",)
+        names = {"outer_race": ("BPFO", p["bpfo_hz"]), "inner_race": ("BPFI", p["bpfi_hz"]),
+                 "ball": ("2xBSF", 2 * p["bsf_hz"])}
+        lines = dict(names[k] for k in kinds)
         title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
                  f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
                  f"kinematics={cfg['model.kinematics']}")
