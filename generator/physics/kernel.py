@@ -17,33 +17,56 @@ through the ball centre, at eta (Eq. 12) to the ball's radial line, acting like 
 
 Speed
 -----
-The result is bitwise that of the plain RK4 that evaluates every ball with its H_j and impact force at
-every stage (the "full" step below is exactly that).  What makes it fast:
+The stepper is classical RK4 with the contact forces evaluated at t, t + dt/2 (twice) and t + dt.  Two
+kinds of step share it:
 
-* One compiled loop.  Every helper is inlined (``inline="always"``; a separately compiled numba
-  function called per ball costs a call with its array arguments), and the RK4 stage sequence is
-  one function, given the fast or the full acceleration as a compile-time function argument (the
-  rare full step is compiled as a function of its own).  No
-  ``fmod``, ``sin`` or ``cos`` call is left in the per-step code (calls make the compiler spill
-  registers around them), and ``error_model="numpy"`` drops the division-by-zero checks.
-* Time tables.  The ball angles only depend on time.  For a block of ``_BLOCK`` steps the cage's
-  sin/cos at every half-step is found by rotating it by a fixed increment (resynchronised with exact
-  sin/cos every ``_RESYNC`` half-steps), then every ball's sin/cos and force directions by its fixed
-  pitch offset, in loops that do not depend on the state and that the compiler vectorises; RK4's
-  stages at t, t + dt/2 (twice) and t + dt read them.  Done per step inside the state loop, this work
-  took as long as the contact forces themselves.
-* Defect window.  H_j and the impact force are zero unless a ball lies in the defect (0 <= theta <= 2
-  phi past its leading edge), under 2% of the time for the paper's defect.  A floor-based estimate of
-  the cage angle modulo the ball pitch (vectorised, no ``%``) tells, with a margin far above its
-  rounding error, at which half-steps some ball may be in the window; only there are the exact
-  ``%``-based angles, H_j and F_s computed, and only a step touching such a half-step (or a contact
-  exponent other than 1.5, which needs ``pow``) takes the full step.  The fast step leaves out the
-  exact zeros: ``- H_j`` with H_j = 0 and a sum that starts from F_s = 0 give the same bits.
+* The full step evaluates every ball with its own sin/cos, H_j and impact force, exactly as the
+  straightforward loop would (``_full_step``).  It is used where a ball may be inside the defect and
+  for contact exponents other than 1.5.
+* The fast step (all other steps: more than 98% of them for the paper's defect) works in the frame
+  of the cage.  With (S, C) = sin, cos of the cage angle and the fixed pitch offsets (sin a_j,
+  cos a_j), a_j = 2 pi j / N,
 
-IEEE semantics are kept: no ``fastmath``, so no reassociation and no fused multiply-adds, the same
-operations in the same order as the plain loop, and results that do not depend on the machine.
-(Skipping the balls that cannot touch was tried as well: with the default zero clearance about half
-of the nine balls are loaded, and screening them cost as much as it saved.)
+      delta_j = x sin(phi_j) + y cos(phi_j) - C_r = A cos a_j + B sin a_j - C_r,
+      A = x S + y C,  B = x C - y S,
+
+  and the friction-weighted force directions become constants times (S, C):
+
+      sum_j q_j (sin phi_j + mu cos phi_j) = S P + C Q,  sum_j q_j (cos phi_j - mu sin phi_j) = C P - S Q,
+      P = sum_j q_j (cos a_j - mu sin a_j),  Q = sum_j q_j (sin a_j + mu cos a_j),
+      q_j = K_p delta_j^1.5 for the loaded balls (delta_j > 0).
+
+  So a stage costs one rotation of the position and one of the force, and per ball two products and
+  two sums for delta_j and, if it is loaded, a square root and four multiplications and two additions with
+  per-ball constants (K_p folded in; d times the constant is formed while the square root runs).  No
+  per-ball, per-time sin/cos is needed at all (computing those, in the loop or as tables, took about
+  as long as the contact forces themselves).  H_j = 0 and F_s = 0 there, so they are left out.
+
+Which steps may touch the defect is known in advance: a ball lies in the window (0 <= theta <= 2
+phi past the leading edge) iff the cage angle minus the leading edge, modulo the ball pitch, lies in
+[0, 2 phi].  That remainder is estimated with ``floor`` (its error, about 1e-12 rad, is far below the
+1e-6 rad margin added to the window), and from it the number of steps until the window can be
+reached, so there is no per-step test.
+
+The cage's sin/cos at each half-step come from rotating by a fixed increment, resynchronised with
+exact sin/cos every ``_RESYNC`` half-steps, as before (the exact values are computed once per chunk,
+so no libm call is left in the per-step code: calls make the compiler spill registers around them).
+Every helper is inlined into one loop (``inline="always"``; a separately compiled numba function per
+stage costs a call with its array arguments), the RK4 stage sequence is one function given the fast
+or the full acceleration as a compile-time argument, and the full step is compiled apart (inlining a
+second RK4 copy into the loop made the compiler's code for the fast one much slower).
+``error_model="numpy"`` drops the division-by-zero checks.
+
+Numerics: IEEE semantics are kept (no ``fastmath``: no reassociation or fused multiply-adds, so the
+results are reproducible bit for bit across machines).  The full step performs exactly the
+operations of the plain loop; the fast step computes the same sums in the cage frame, so it rounds
+differently, by a few units in the last place per force evaluation.  Over 3e5 steps (speeds 300-3600
+rpm, healthy and outer race, mu 0 and 0.1, clearance 0 and 6 um) the outputs differ from the plain
+loop by < 1e-10 of the array's largest value.  That is the size of the change caused by moving the
+initial position by one unit in the last place: a column that is itself tiny (e.g. ay of a healthy,
+frictionless bearing at 300 rpm, whose max is 1e-4 m/s^2) then differs by up to ~1e-8 of its own
+max, in the plain loop as here.  (A bitwise-identical version, with per-block tables of every
+ball's sin/cos instead of the cage frame, was about 30% slower: git history of this file.)
 """
 
 from __future__ import annotations
@@ -59,8 +82,8 @@ STATUS_NONFINITE = 1
 STATUS_RUNAWAY = 2
 
 _RESYNC = 1024  # exact sin/cos of the cage angle every this many half-steps
-_BLOCK = 32  # steps per block of time tables (each table is n_balls x (2 _BLOCK + 1) floats)
-_WINDOW_MARGIN = 1e-6  # rad added around the defect window (the angle estimate errs by < 1e-9 rad)
+_CHUNK = _RESYNC // 2  # steps per chunk: a resync level can only be the last level of a chunk
+_WINDOW_MARGIN = 1e-6  # rad added around the defect window (the angle estimate errs by ~1e-12 rad)
 
 
 @njit(inline="always")
@@ -81,137 +104,10 @@ def outer_excitation(theta, half_angle, ball_radius, race_radius, delta_o, f_imp
     return h, fs
 
 
-# --- time tables --------------------------------------------------------------------------------
-
-@njit(inline="always")
-def _cage_levels(sin0, cos0, hs0, n_levels, cage_angle0, half, step_sin, step_cos, cage_s, cage_c,
-                 angle):
-    """Cage sin/cos and angle at half-steps hs0 .. hs0 + n_levels - 1 (level 0 given as sin0, cos0)."""
-    s = sin0
-    c = cos0
-    cage_s[0] = s
-    cage_c[0] = c
-    angle[0] = cage_angle0 if hs0 == 0 else cage_angle0 + hs0 * half
-    for k in range(1, n_levels):
-        hs = hs0 + k
-        angle[k] = cage_angle0 + hs * half
-        if hs % _RESYNC == 0:
-            s = math.sin(angle[k])
-            c = math.cos(angle[k])
-        else:
-            s, c = s * step_cos + c * step_sin, c * step_cos - s * step_sin
-        cage_s[k] = s
-        cage_c[k] = c
-
-
-@njit(inline="always")
-def _ball_levels(n, n_levels, rot_sin, rot_cos, mu, cage_s, cage_c, tab):
-    """Ball j at level k: sin phi_j, cos phi_j and the friction-weighted directions of N_j + F_j
-    (Eq. 21), sin + mu cos and cos - mu sin, into ``tab = (S, C, GX, GY)``, each indexed [j, k]."""
-    tab_s, tab_c, tab_gx, tab_gy = tab
-    for j in range(n):
-        rs = rot_sin[j]
-        rc = rot_cos[j]
-        row_s = tab_s[j]
-        row_c = tab_c[j]
-        row_gx = tab_gx[j]
-        row_gy = tab_gy[j]
-        for k in range(n_levels):
-            s = cage_s[k] * rc + cage_c[k] * rs
-            c = cage_c[k] * rc - cage_s[k] * rs
-            row_s[k] = s
-            row_c[k] = c
-            row_gx[k] = s + mu * c
-            row_gy[k] = c - mu * s
-
-
-@njit(inline="always")
-def _defect_levels(n, n_levels, angle, lead, pitch, window_lo, window_hi, half_angle, ball_radius,
-                   race_radius, delta_o, f_impact, cos_eta, sin_eta, tab, active, h, fs_xy, dirty):
-    """``active[k]``: some ball may be in the defect window at level k.  There H_j (``h[j, k]``) and the
-    summed impact force (``fs_xy[:, k]``) are computed exactly; elsewhere they are zero (``dirty[k]``
-    remembers which columns hold values from an earlier block)."""
-    inv_pitch = 1.0 / pitch
-    for k in range(n_levels):
-        # (angle - lead) mod pitch, estimated: some ball is in the window iff it lies in [0, 2 phi]
-        q = (angle[k] - lead) * inv_pitch
-        u = (q - math.floor(q)) * pitch
-        active[k] = not (window_lo < u < window_hi)
-    tab_s, tab_c = tab[0], tab[1]
-    two_pi = 2.0 * math.pi
-    for k in range(n_levels):
-        if active[k]:
-            fsx = 0.0
-            fsy = 0.0
-            base = (angle[k] - lead) % two_pi
-            for j in range(n):
-                theta = base + j * pitch
-                if theta >= two_pi:
-                    theta -= two_pi
-                hj, fs = outer_excitation(theta, half_angle, ball_radius, race_radius, delta_o, f_impact)
-                h[j, k] = hj
-                if fs != 0.0:
-                    # direction phi_j + eta: sin(a+e) = s cos e + c sin e, cos(a+e) = c cos e - s sin e
-                    s = tab_s[j, k]
-                    c = tab_c[j, k]
-                    fsx += fs * (s * cos_eta + c * sin_eta)
-                    fsy += fs * (c * cos_eta - s * sin_eta)
-            fs_xy[0, k] = fsx
-            fs_xy[1, k] = fsy
-            dirty[k] = True
-        elif dirty[k]:
-            for j in range(n):
-                h[j, k] = 0.0
-            fs_xy[0, k] = 0.0
-            fs_xy[1, k] = 0.0
-            dirty[k] = False
-
-
-# --- accelerations ------------------------------------------------------------------------------
-
-@njit(inline="always")
-def _accel_fast(x, y, vx, vy, level, p):
-    """Acceleration at table level ``k`` with H = 0, no impact force and the n = 1.5 Hertz law."""
-    tab, k = level
-    tab_s, tab_c, tab_gx, tab_gy = tab
-    k_hertz, exponent, clearance, inv_m, damping, fx, fy = p
-    sum_x = 0.0
-    sum_y = 0.0
-    for j in range(tab_s.shape[0]):
-        d = x * tab_s[j, k] + y * tab_c[j, k] - clearance
-        if d > 0.0:
-            q = k_hertz * d * math.sqrt(d)
-            sum_x += q * tab_gx[j, k]
-            sum_y += q * tab_gy[j, k]
-    return (fx - damping * vx - sum_x) * inv_m, (fy - damping * vy - sum_y) * inv_m
-
-
-@njit(inline="always")
-def _accel_full(x, y, vx, vy, level, p):
-    """Acceleration at table level ``k``, H and impact force included, any Hertz exponent."""
-    tab, h, fs_xy, k = level
-    tab_s, tab_c, tab_gx, tab_gy = tab
-    k_hertz, exponent, clearance, inv_m, damping, fx, fy = p
-    sum_x = fs_xy[0, k]
-    sum_y = fs_xy[1, k]
-    for j in range(tab_s.shape[0]):
-        d = x * tab_s[j, k] + y * tab_c[j, k] - clearance - h[j, k]
-        if d > 0.0:
-            if exponent == 1.5:
-                q = k_hertz * d * math.sqrt(d)
-            else:
-                q = k_hertz * d**exponent
-            sum_x += q * tab_gx[j, k]
-            sum_y += q * tab_gy[j, k]
-    return (fx - damping * vx - sum_x) * inv_m, (fy - damping * vy - sum_y) * inv_m
-
-
 @njit(inline="always")
 def _rk4(accel, level_a, level_b, level_c, x, y, vx, vy, dt, p):
-    """One classical RK4 step with ``accel(x, y, vx, vy, level, p)`` on the levels t, t + dt/2, t + dt.
-
-    Returns (x, y, vx, vy) at t + dt and the acceleration at t.
-    """
+    """One classical RK4 step with ``accel(x, y, vx, vy, level, p)`` at the time levels t (a),
+    t + dt/2 (b) and t + dt (c).  Returns (x, y, vx, vy) at t + dt and the acceleration at t."""
     hd = 0.5 * dt
     d6 = dt / 6.0
     a1x, a1y = accel(x, y, vx, vy, level_a, p)
@@ -237,12 +133,92 @@ def _rk4(accel, level_a, level_b, level_c, x, y, vx, vy, dt, p):
     return xn, yn, vxn, vyn, a1x, a1y
 
 
+# --- fast step: the cage frame ------------------------------------------------------------------
+
+@njit(inline="always")
+def _accel_cage(x, y, vx, vy, level, p):
+    """Acceleration without defect excitation, n = 1.5, in the cage frame (see the module docstring).
+
+    ``level`` = (sin, cos of the cage angle, cos a_j, sin a_j, K_p (cos a_j - mu sin a_j),
+    K_p (sin a_j + mu cos a_j)).
+    """
+    s_l, c_l, rc, rs, kp1, kp2 = level
+    k_hertz, exponent, clearance, inv_m, damping, fx, fy = p
+    a = x * s_l + y * c_l
+    b = x * c_l - y * s_l
+    sp = 0.0
+    sq = 0.0
+    for j in range(rc.shape[0]):
+        d = a * rc[j] + b * rs[j] - clearance
+        if d > 0.0:
+            # q_j (cos a_j - mu sin a_j) = sqrt(d) (d kp1_j): the product d kp1_j need not wait for the sqrt
+            r = math.sqrt(d)
+            sp += r * (d * kp1[j])
+            sq += r * (d * kp2[j])
+    sum_x = s_l * sp + c_l * sq
+    sum_y = c_l * sp - s_l * sq
+    return (fx - damping * vx - sum_x) * inv_m, (fy - damping * vy - sum_y) * inv_m
+
+
+# --- full step: every ball, as the plain loop ---------------------------------------------------
+
+@njit(inline="always")
+def _full_level(sin_l, cos_l, angle, rot_sin, rot_cos, mu, has_defect, dp, g):
+    """Every ball's geometry at one time level into ``g`` (rows sin phi_j, cos phi_j, sin + mu cos,
+    cos - mu sin, H_j) and the summed impact force; returns ``(g, fsx, fsy)``."""
+    lead, half_angle, ball_radius, race_radius, delta_o, f_impact, cos_eta, sin_eta = dp
+    n = rot_sin.shape[0]
+    two_pi = 2.0 * math.pi
+    pitch = two_pi / n
+    fsx = 0.0
+    fsy = 0.0
+    base = (angle - lead) % two_pi
+    for j in range(n):
+        sj = sin_l * rot_cos[j] + cos_l * rot_sin[j]
+        cj = cos_l * rot_cos[j] - sin_l * rot_sin[j]
+        g[0, j] = sj
+        g[1, j] = cj
+        g[2, j] = sj + mu * cj
+        g[3, j] = cj - mu * sj
+        g[4, j] = 0.0
+        if has_defect:
+            theta = base + j * pitch
+            if theta >= two_pi:
+                theta -= two_pi
+            hj, fs = outer_excitation(theta, half_angle, ball_radius, race_radius, delta_o, f_impact)
+            g[4, j] = hj
+            if fs != 0.0:
+                # direction phi_j + eta: sin(a+e) = s cos e + c sin e, cos(a+e) = c cos e - s sin e
+                fsx += fs * (sj * cos_eta + cj * sin_eta)
+                fsy += fs * (cj * cos_eta - sj * sin_eta)
+    return g, fsx, fsy
+
+
+@njit(inline="always")
+def _accel_full(x, y, vx, vy, level, p):
+    """Acceleration from every ball of a ``_full_level``, H and impact force included, any n."""
+    g, sum_x, sum_y = level
+    k_hertz, exponent, clearance, inv_m, damping, fx, fy = p
+    for j in range(g.shape[1]):
+        d = x * g[0, j] + y * g[1, j] - clearance - g[4, j]
+        if d > 0.0:
+            if exponent == 1.5:
+                q = k_hertz * d * math.sqrt(d)
+            else:
+                q = k_hertz * d**exponent
+            sum_x += q * g[2, j]
+            sum_y += q * g[3, j]
+    return (fx - damping * vx - sum_x) * inv_m, (fy - damping * vy - sum_y) * inv_m
+
+
 @njit(cache=True)
-def _full_step(tab, h, fs_xy, k, x, y, vx, vy, dt, p):
-    """The full step (all balls, H, impact, any exponent), compiled apart: inlining a second RK4 into
-    the loop made the compiler's code for the fast step markedly slower."""
-    return _rk4(_accel_full, (tab, h, fs_xy, k), (tab, h, fs_xy, k + 1), (tab, h, fs_xy, k + 2),
-                x, y, vx, vy, dt, p)
+def _full_step(x, y, vx, vy, dt, p, cage, rot_sin, rot_cos, mu, has_defect, dp, ga, gb, gc):
+    """The full step; ``cage`` = (sin, cos, angle) at t, t + dt/2, t + dt; ``ga, gb, gc`` scratch."""
+    sa, ca, ang_a, sb, cb, ang_b, sc, cc, ang_c = cage
+    level_a = _full_level(sa, ca, ang_a, rot_sin, rot_cos, mu, has_defect, dp, ga)
+    level_b = _full_level(sb, cb, ang_b, rot_sin, rot_cos, mu, has_defect, dp, gb)
+    level_c = _full_level(sc, cc, ang_c, rot_sin, rot_cos, mu, has_defect, dp, gc)
+    return _rk4(_accel_full, level_a, level_b, level_c, x, y, vx, vy, dt, p)
 
 
 # --- the integrator -----------------------------------------------------------------------------
@@ -255,66 +231,93 @@ def integrate(state0, n_steps, dt, mass, damping, k_hertz, exponent, clearance, 
 
     ``fy`` includes the weight.  Writes ``out[i] = (x, y, ax, ay)`` at t_i = i dt for i < n_steps.
     Returns (status, steps_done): status 0 ok, 1 non-finite state, 2 displacement beyond ``runaway_m``.
-    The result equals a plain all-balls RK4; see the module docstring for how the work is organised.
+    See the module docstring for the fast and the full step.
     """
     n = n_balls
     p = (k_hertz, exponent, clearance, 1.0 / mass, damping, fx, fy)
-    sqrt_law = exponent == 1.5
     pitch = 2.0 * math.pi / n
     rot_sin = np.empty(n)
     rot_cos = np.empty(n)
+    kp1 = np.empty(n)
+    kp2 = np.empty(n)
     for j in range(n):
         a = 2.0 * math.pi * j / n
         rot_sin[j] = math.sin(a)
         rot_cos[j] = math.cos(a)
+        kp1[j] = k_hertz * (rot_cos[j] - mu * rot_sin[j])
+        kp2[j] = k_hertz * (rot_sin[j] + mu * rot_cos[j])
+    ga = np.zeros((5, n))  # scratch of the full step
+    gb = np.zeros((5, n))
+    gc = np.zeros((5, n))
     half = 0.5 * dt * cage_rate
     step_cos = math.cos(half)
     step_sin = math.sin(half)
     lead = defect_centre - half_angle
-    cos_eta = math.cos(eta)
-    sin_eta = math.sin(eta)
+    dp = (lead, half_angle, ball_radius, race_radius, delta_o, f_impact, math.cos(eta), math.sin(eta))
+    # the defect window: ((cage angle - lead) mod pitch) must stay in (window_lo, window_hi)
     window_lo = 2.0 * half_angle + _WINDOW_MARGIN
     window_hi = pitch - _WINDOW_MARGIN
+    level_span = 2.0 * abs(half)  # how far the cage turns from t to t + dt
+    sqrt_law = exponent == 1.5
     r2_max = runaway_m * runaway_m
 
-    n_levels = 2 * _BLOCK + 1
-    cage_s = np.empty(n_levels)
-    cage_c = np.empty(n_levels)
-    angle = np.empty(n_levels)
-    tab = (np.empty((n, n_levels)), np.empty((n, n_levels)), np.empty((n, n_levels)),
-           np.empty((n, n_levels)))
-    active = np.zeros(n_levels, dtype=np.bool_)
-    h = np.zeros((n, n_levels))
-    fs_xy = np.zeros((2, n_levels))
-    dirty = np.zeros(n_levels, dtype=np.bool_)
-
     x, y, vx, vy = state0[0], state0[1], state0[2], state0[3]
-    sin0 = math.sin(cage_angle0)
-    cos0 = math.cos(cage_angle0)
-    for start in range(0, n_steps, _BLOCK):
-        nb = min(_BLOCK, n_steps - start)
-        nl = 2 * nb + 1
-        _cage_levels(sin0, cos0, 2 * start, nl, cage_angle0, half, step_sin, step_cos, cage_s, cage_c,
-                     angle)
-        _ball_levels(n, nl, rot_sin, rot_cos, mu, cage_s, cage_c, tab)
-        if has_defect:
-            _defect_levels(n, nl, angle, lead, pitch, window_lo, window_hi, half_angle, ball_radius,
-                           race_radius, delta_o, f_impact, cos_eta, sin_eta, tab, active, h, fs_xy, dirty)
-        sin0 = cage_s[nl - 1]
-        cos0 = cage_c[nl - 1]
+    sin_a = math.sin(cage_angle0)
+    cos_a = math.cos(cage_angle0)
+    fast_left = 0  # steps from here known to be clear of the defect window (0: find out)
+    for start in range(0, n_steps, _CHUNK):
+        nb = min(_CHUNK, n_steps - start)
+        hs_end = 2 * (start + nb)  # half-step index of the chunk's last level
+        resync_end = hs_end % _RESYNC == 0
+        sin_end = math.sin(cage_angle0 + hs_end * half)
+        cos_end = math.cos(cage_angle0 + hs_end * half)
         for kk in range(nb):
             i = start + kk
-            k = 2 * kk
-            if sqrt_law and not (active[k] or active[k + 1] or active[k + 2]):
-                xn, yn, vxn, vyn, ax, ay = _rk4(_accel_fast, (tab, k), (tab, k + 1), (tab, k + 2),
-                                                x, y, vx, vy, dt, p)
+            # cage sin/cos at t + dt/2 and t + dt
+            sin_b = sin_a * step_cos + cos_a * step_sin
+            cos_b = cos_a * step_cos - sin_a * step_sin
+            if resync_end and kk == nb - 1:
+                sin_c = sin_end
+                cos_c = cos_end
             else:
-                xn, yn, vxn, vyn, ax, ay = _full_step(tab, h, fs_xy, k, x, y, vx, vy, dt, p)
+                sin_c = sin_b * step_cos + cos_b * step_sin
+                cos_c = cos_b * step_cos - sin_b * step_sin
+            if fast_left == 0:
+                if not sqrt_law:
+                    fast_left = -1
+                elif not has_defect:
+                    fast_left = n_steps + 1
+                else:
+                    angle_a = cage_angle0 if i == 0 else cage_angle0 + (2 * i) * half
+                    q = (angle_a - lead) / pitch
+                    u = (q - math.floor(q)) * pitch
+                    dist = min(u - window_lo, window_hi - u)  # room before a level can reach the window
+                    if dist <= 0.0:
+                        fast_left = -1
+                    elif dist >= level_span * (n_steps + 1):
+                        fast_left = n_steps + 1
+                    else:
+                        fast_left = int(dist / level_span)  # step s reaches (s + 1) level_span from u
+            if fast_left > 0:
+                fast_left -= 1
+                xn, yn, vxn, vyn, ax, ay = _rk4(
+                    _accel_cage, (sin_a, cos_a, rot_cos, rot_sin, kp1, kp2),
+                    (sin_b, cos_b, rot_cos, rot_sin, kp1, kp2), (sin_c, cos_c, rot_cos, rot_sin, kp1, kp2),
+                    x, y, vx, vy, dt, p)
+            else:
+                fast_left = 0
+                angle_a = cage_angle0 if i == 0 else cage_angle0 + (2 * i) * half
+                cage = (sin_a, cos_a, angle_a, sin_b, cos_b, cage_angle0 + (2 * i + 1) * half,
+                        sin_c, cos_c, cage_angle0 + (2 * i + 2) * half)
+                xn, yn, vxn, vyn, ax, ay = _full_step(x, y, vx, vy, dt, p, cage, rot_sin, rot_cos, mu,
+                                                      has_defect, dp, ga, gb, gc)
             out[i, 0] = x
             out[i, 1] = y
             out[i, 2] = ax
             out[i, 3] = ay
             x, y, vx, vy = xn, yn, vxn, vyn
+            sin_a = sin_c
+            cos_a = cos_c
             # one branch in the common case: vx - vx is NaN unless vx is finite; NaN/inf x, y fail r2
             if not ((vx - vx) + (vy - vy) == 0.0 and x * x + y * y <= r2_max):
                 if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(vx) and math.isfinite(vy)):
