@@ -314,11 +314,12 @@ def run_general_kernel(model: Model, n_steps: int) -> np.ndarray:
 
 
 def run_kernel(model: Model, n_steps: int) -> np.ndarray:
-    """Integrate ``n_steps`` from the static state; (n_steps, 6): x, y, ax, ay (inner ring), sx, sy
-    (sensor).  Uses the fast paper kernel when it computes exactly this model, else the general one."""
+    """Integrate ``n_steps`` from the static state: columns x, y, ax, ay (inner ring) and, with the
+    general kernel, sx, sy (sensor); the last two columns are always the sensor's accelerations (the
+    paper's model has no housing: its sensor is the inner ring).  Uses the fast paper kernel when it
+    computes exactly this model, else the general one."""
     if model.paper_compatible:
-        out = run_paper_kernel(model, n_steps)
-        return np.concatenate([out, out[:, 2:4]], axis=1)
+        return run_paper_kernel(model, n_steps)
     return run_general_kernel(model, n_steps)
 
 
@@ -341,7 +342,7 @@ def simulate(cfg: dict[str, Any]) -> Record:
     n_record = int(round(cfg["signal.duration_s"] / dt))
     n_tail = int(round(TAIL_S / dt))
     raw = run_kernel(model, n_settle + n_record + n_tail)
-    acc = raw[:, 4:6].T
+    acc = raw[:, -2:].T  # the sensor's accelerations
     fs = cfg["signal.fs_hz"]
     # resample from a little before the record start so the filter's start-up lies in the settle time
     lead = min(n_settle, int(round(TAIL_S / dt)))
