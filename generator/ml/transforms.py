@@ -115,6 +115,85 @@ class OrderSpectrum:
         return {"name": self.name, "max_order": self.max_order, "n_bins": self.n_bins, "envelope": self.envelope}
 
 
+DEFAULT_BANDS = ((500.0, 1500.0), (1500.0, 2500.0), (2500.0, 3500.0), (3500.0, 4500.0), (4500.0, 5800.0))
+
+
+class BandEnvelopeOrder:
+    """Squared-envelope spectra of several frequency bands on a shaft-order grid, each divided by its
+    median level (over orders above ``floor_order``), the maximum over the bands, ``log1p``-compressed.
+
+    Why: a bearing fault shows as lines at fault orders (BPFO 3.58x, BPFI 5.42x with 1x sidebands,
+    2xBSF 4.71x with FTF sidebands for the 6205) in the envelope of whatever structural resonance the
+    impacts excite.  Which resonance that is depends on the machine (the CWRU records ring at 0.5-1.5,
+    2.5-3.5 and 3.5-4.5 kHz, the simulator's sensor resonance is a parameter), so the spectrum of every
+    band is computed and, per order bin, the strongest band is kept: the output does not depend on where
+    the resonance lies.  Dividing by the median makes it independent of the gain and of the noise floor
+    (a line's height is its ratio to the band's background), the order grid makes it speed-invariant.
+
+    Each band is filtered by keeping only its FFT bins (an ideal band-pass; the analytic signal comes
+    with it, shifted to base band and decimated, which leaves the envelope unchanged), the squared
+    magnitude is the squared envelope; its Hann-windowed amplitude spectrum (same resolution fs / n) is
+    interpolated linearly onto ``n_bins`` orders from 0 to ``max_order``.  Needs ``speed_rpm``.
+    Output ``[batch, channels, n_bins]``.
+    """
+
+    name = "envorder"
+
+    def __init__(self, bands: Sequence[Sequence[float]] = DEFAULT_BANDS, max_order: float = 12.0,
+                 n_bins: int = 256, floor_order: float = 0.5):
+        self.bands = [(float(lo), float(hi)) for lo, hi in bands]
+        if not self.bands or any(not 0 <= lo < hi for lo, hi in self.bands):
+            raise ValueError(f"bands {bands}: need at least one [low, high] with 0 <= low < high")
+        self.max_order = float(max_order)
+        self.n_bins = int(n_bins)
+        self.floor_order = float(floor_order)
+        if self.n_bins < 2 or not 0 <= self.floor_order < self.max_order:
+            raise ValueError("need n_bins >= 2 and 0 <= floor_order < max_order")
+
+    def out_length(self, n: int, fs_hz: float) -> int:
+        return self.n_bins
+
+    def __call__(self, x: np.ndarray, ctx: Mapping[str, Any]) -> np.ndarray:
+        speed = ctx.get("speed_rpm")
+        if speed is None:
+            raise ValueError("the envelope order spectrum needs a speed_rpm column for every window")
+        fs = float(ctx["fs_hz"])
+        b, c, n = x.shape
+        flat = x.reshape(b * c, n).astype(np.float64)
+        spec = np.fft.rfft(flat - flat.mean(axis=-1, keepdims=True), axis=-1)
+        df = fs / n
+        orders = np.linspace(0.0, self.max_order, self.n_bins)
+        shaft_hz = np.repeat(np.asarray(speed, dtype=np.float64).reshape(-1), c) / 60.0  # [b * c]
+        pos = orders[None, :] * shaft_hz[:, None] / df  # envelope-spectrum bin of every order
+        k_env = int(np.ceil(pos.max())) + 2 if pos.size else 2
+        lo = np.floor(pos).astype(np.int64)
+        frac = pos - lo
+        rows = np.arange(b * c)[:, None]
+        floor = orders > self.floor_order
+        out = np.zeros((b * c, self.n_bins))
+        for f_lo, f_hi in self.bands:
+            k0, k1 = int(np.ceil(f_lo / df)), min(int(np.ceil(f_hi / df)), spec.shape[-1])
+            if k1 <= k0:
+                continue
+            # the band's analytic signal, shifted to base band (|z| does not change) and decimated: a
+            # length of (band bins + envelope bins) keeps the envelope spectrum below k_env free of aliases
+            m = 1 << int(np.ceil(np.log2(max(k1 - k0 + k_env, 2 * k_env, 8))))
+            base = np.zeros((b * c, m), dtype=complex)
+            base[:, :k1 - k0] = spec[:, k0:k1]
+            env = np.abs(np.fft.ifft(base, axis=-1)) ** 2
+            env -= env.mean(axis=-1, keepdims=True)
+            amp = np.abs(np.fft.rfft(env * np.hanning(m), axis=-1))
+            hi = np.minimum(lo + 1, amp.shape[-1] - 1)
+            s = amp[rows, np.minimum(lo, amp.shape[-1] - 1)] * (1 - frac) + amp[rows, hi] * frac
+            s /= np.median(s[:, floor], axis=-1, keepdims=True) + 1e-30
+            np.maximum(out, s, out=out)
+        return np.log1p(out).reshape(b, c, self.n_bins).astype(np.float32)
+
+    def spec(self) -> dict:
+        return {"name": self.name, "bands": [list(bd) for bd in self.bands], "max_order": self.max_order,
+                "n_bins": self.n_bins, "floor_order": self.floor_order}
+
+
 class Compose:
     """Apply transforms in order."""
 
@@ -138,17 +217,17 @@ class Compose:
 
     @property
     def needs_speed(self) -> bool:
-        return any(isinstance(t, OrderSpectrum) for t in self.transforms)
+        return any(isinstance(t, (OrderSpectrum, BandEnvelopeOrder)) for t in self.transforms)
 
     @property
     def spectral(self) -> bool:
-        return any(isinstance(t, (OrderSpectrum, EnvelopeSpectrum)) for t in self.transforms)
+        return any(isinstance(t, (OrderSpectrum, EnvelopeSpectrum, BandEnvelopeOrder)) for t in self.transforms)
 
     def describe(self) -> str:
         return ",".join(t.name for t in self.transforms) or "none"
 
 
-KINDS = {"normalize": Normalize, "envelope": EnvelopeSpectrum, "order": OrderSpectrum}
+KINDS = {"normalize": Normalize, "envelope": EnvelopeSpectrum, "order": OrderSpectrum, "envorder": BandEnvelopeOrder}
 
 
 def from_spec(spec: Any) -> Compose:

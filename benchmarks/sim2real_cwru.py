@@ -1,0 +1,223 @@
+"""Sim-to-real benchmark: train on synthetic records only, test on every real CWRU drive-end record.
+
+1. simulate the training corpus of ``configs/cwru_sim2real.toml`` with the sweep engine (2400 one-second
+   records, balanced over normal / outer race / inner race / ball, domain-randomised) into ``--work``
+   (default: a temporary folder; a finished corpus there is reused);
+2. train a 3-member WDCNN ensemble on the band envelope order spectra (``envorder`` transform) of
+   augmented synthetic windows (:mod:`generator.ml.sim2real`: shaft and line-frequency modulation, other
+   resonances, sensor direction, intermittent ball contact), no real record involved;
+3. evaluate the model file with :func:`generator.ml.evaluate.evaluate_cwru` (what ``faultgen evaluate``
+   runs) on every drive-end record in ``--cwru``: the 12 kHz fault records and the normal baseline
+   (48 kHz, resampled to 12 kHz), and print window- and record-level (majority vote) recall per speed
+   (1797, 1772, 1750 rpm) and class;
+4. for context, a real-to-real reference: the same transform and network trained on the CWRU 1797 and
+   1772 rpm records, tested on the 1750 rpm ones.
+
+Tuning protocol: every choice (simulation ranges, augmentation, transform, window, network, epochs) was
+made by looking at the 1797 rpm records only; 1772 and 1750 rpm are reported untouched.  The only normal
+record is at 1797 rpm.
+
+    .venv/bin/python benchmarks/sim2real_cwru.py [--cwru DIR] [--work DIR] [--jobs 2] [--seed 0]
+        [--json FILE] [--model FILE] [--quick]
+
+The last two lines are ``sim2real_macro_accuracy=`` (window level, mean of the four class recalls over
+all records) and ``real2real_macro_accuracy=`` (window level, the three classes at 1750 rpm).
+Deterministic for a given seed, machine and library versions (torch runs on ``--threads`` threads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from generator.ml import CLASSES  # noqa: E402
+
+CONFIG = ROOT / "configs" / "cwru_sim2real.toml"
+SPEEDS = (1797, 1772, 1750)
+
+
+def default_cwru() -> Path:
+    return Path(os.environ.get("FAULTGEN_CWRU_DIR") or ROOT.parent / "shared" / "cwru")
+
+
+def drive_end_records(cwru: Path) -> list:
+    """The CWRU files of ``cwru`` whose signal is the drive-end bearing's: DE faults at 12 kHz, normal."""
+    from generator.ml.cwru import find_records
+
+    out = []
+    for f in find_records(cwru):
+        r = f.record
+        if r.code == "Normal" or (r.fault_end == "DE" and abs(r.fs_hz - 12000.0) < 1):
+            out.append(f)
+    return out
+
+
+def table(per_record: list[dict], classes=CLASSES) -> tuple[list[str], dict]:
+    """Rows per speed and class: window recall (windows right / windows), record recall (votes right)."""
+    rows, summary = [], {}
+    head = f"{'speed':>6} {'class':<11} {'records':>7} {'windows':>8} {'window recall':>14} {'record recall':>14}"
+    rows.append(head)
+    groups = [(s, [r for r in per_record if round(r["speed_rpm"]) == s]) for s in SPEEDS]
+    groups.append(("all", per_record))
+    for speed, recs in groups:
+        recalls, rec_recalls = [], []
+        for c in classes:
+            rc = [r for r in recs if r["class"] == c]
+            if not rc:
+                continue
+            win = sum(r["windows"] for r in rc)
+            right = sum(r["window_accuracy"] * r["windows"] for r in rc)
+            good = sum(bool(r["correct"]) for r in rc)
+            recalls.append(right / win)
+            rec_recalls.append(good / len(rc))
+            summary[f"{speed}/{c}"] = {"records": len(rc), "windows": win, "window_recall": right / win,
+                                       "record_recall": good / len(rc)}
+            rows.append(f"{speed:>6} {c:<11} {len(rc):>7} {win:>8} {right / win:>14.3f} {good:>8}/{len(rc):<5}")
+        if recalls:
+            summary[f"{speed}/macro"] = {"window_recall": float(np.mean(recalls)),
+                                         "record_recall": float(np.mean(rec_recalls))}
+            rows.append(f"{speed:>6} {'macro':<11} {'':>7} {'':>8} {np.mean(recalls):>14.3f} "
+                        f"{np.mean(rec_recalls):>14.3f}")
+        rows.append("")
+    return rows, summary
+
+
+def simulate_corpus(config: Path, out: Path, jobs: int, quick: bool) -> float:
+    from generator.sweep import load_spec, parse_spec, run_sweep
+    from generator.config import read_toml
+
+    t0 = time.perf_counter()
+    if quick:  # a tiny corpus, for the smoke test: 8 records per class, short records
+        doc = read_toml(config)
+        for case in doc["sweep"]["cases"]:
+            case["records"] = 8 if "records" in case and case["fault"]["type"] != "outer_race" else 3
+        doc["static"]["signal"]["duration_s"] = 0.5
+        spec = parse_spec(doc, default_name="sim2real-quick")
+    else:
+        spec = load_spec(config)
+    res = run_sweep(spec, out, jobs=jobs, progress=sys.stderr.isatty())
+    if not res.complete:
+        raise SystemExit(f"sweep incomplete: {res.n_failed} failed record(s)")
+    return time.perf_counter() - t0
+
+
+def real_to_real(cwru: Path, files: list, transform: list, window: int, seed: int, epochs: int,
+                 progress: bool, log) -> dict:
+    """Train on the CWRU 1797 + 1772 rpm records, test on 1750 rpm (same transform and network)."""
+    from generator.ml.dataset import cwru_dataset
+    from generator.ml.evaluate import evaluate_dataset
+    from generator.ml.train import TrainConfig, fit
+
+    train_nums = [f.record.number for f in files if round(f.record.speed_rpm) in (1797, 1772)]
+    test_nums = [f.record.number for f in files if round(f.record.speed_rpm) == 1750]
+    quiet = lambda msg: None  # noqa: E731
+    ds = cwru_dataset(cwru, records=train_nums, window=window, stride=window // 4, transform=transform,
+                      classes=CLASSES, warn=quiet)
+    cfg = TrainConfig(epochs=epochs, window=window, stride=window // 4, seed=seed, val_fraction=0.0,
+                      transform="envorder", channels=["DE"])
+    model, _ = fit(ds, np.arange(len(ds)), None, cfg, progress=progress, log=log)
+    ds.close()
+    test = cwru_dataset(cwru, records=test_nums, window=window, stride=window, transform=transform,
+                        classes=CLASSES, warn=quiet)
+    res = evaluate_dataset(model, test)
+    test.close()
+    return res
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--cwru", type=Path, default=default_cwru(), help="folder of CWRU records (default "
+                   "$FAULTGEN_CWRU_DIR or ../shared/cwru)")
+    p.add_argument("--config", type=Path, default=CONFIG)
+    p.add_argument("--work", type=Path, help="where the corpus and the model go (kept; a finished corpus "
+                   "there is reused). Default: a temporary folder, removed at the end")
+    p.add_argument("--jobs", type=int, default=2, help="simulation worker processes")
+    p.add_argument("--threads", type=int, default=2, help="torch threads")
+    p.add_argument("--seed", type=int, default=0, help="training seed (the corpus has its own, in the config)")
+    p.add_argument("--json", type=Path, help="write the results (tables, evaluation, timings) here")
+    p.add_argument("--model", type=Path, help="also save the sim-trained model file here")
+    p.add_argument("--quick", action="store_true", help="tiny corpus and 1 epoch: a smoke test, not a result")
+    args = p.parse_args(argv)
+
+    import torch
+
+    from generator.ml import sim2real as S
+    from generator.ml.evaluate import evaluate_cwru, format_report
+    from generator.ml.train import save_checkpoint
+
+    torch.set_num_threads(args.threads)
+    t_start = time.perf_counter()
+    timings = {}
+    if not args.cwru.is_dir():
+        raise SystemExit(f"{args.cwru}: no such folder (give --cwru or set FAULTGEN_CWRU_DIR)")
+    files = drive_end_records(args.cwru)
+    if not files:
+        raise SystemExit(f"{args.cwru}: no CWRU drive-end records")
+    work = args.work or Path(tempfile.mkdtemp(prefix="sim2real-"))
+    work.mkdir(parents=True, exist_ok=True)
+    progress = sys.stderr.isatty()
+    log = print
+    try:
+        corpus = work / "corpus"
+        print(f"simulating the training corpus of {args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config} "
+              f"into {corpus} ({args.jobs} jobs)", flush=True)
+        timings["simulate_s"] = simulate_corpus(args.config, corpus, args.jobs, args.quick)
+        t0 = time.perf_counter()
+        cfg = S.Sim2RealConfig(seed=args.seed)
+        if args.quick:
+            cfg.epochs, cfg.members, cfg.window, cfg.windows_per_record = 1, 2, 2048, 1
+        sim = S.SimRecords([corpus], classes=cfg.classes)
+        counts = np.bincount(sim.labels, minlength=len(cfg.classes))
+        print(f"training on {len(sim)} synthetic records only (" + ", ".join(f"{c} {n}" for c, n in zip(cfg.classes, counts))
+              + f"): {cfg.members} WDCNNs, {cfg.epochs} epochs, window {cfg.window}, transform envorder", flush=True)
+        model, history = S.train_sim2real(sim, cfg, progress=progress, log=log)
+        ckpt = S.make_model_file(model, sim, cfg, history, [corpus])
+        model_path = args.model or (work / "sim2real.pt")
+        save_checkpoint(model_path, ckpt)
+        timings["train_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        quiet = lambda msg: None  # noqa: E731
+        res = evaluate_cwru(model_path, args.cwru, records=[f.record.number for f in files], warn=quiet)
+        timings["evaluate_s"] = time.perf_counter() - t0
+        print()
+        print(format_report(res, title=f"sim2real: synthetic training only, {len(res['per_record'])} real CWRU "
+                                       "drive-end records (1797 rpm: tuning; 1772, 1750 rpm: untouched)"))
+        rows, summary = table(res["per_record"])
+        print("\nper speed and class (window recall = share of windows right; record recall = majority votes right)")
+        print("\n".join(rows))
+
+        t0 = time.perf_counter()
+        print("real2real reference: the same transform and network trained on the CWRU 1797 + 1772 rpm records, "
+              "tested on 1750 rpm", flush=True)
+        ref = real_to_real(args.cwru, files, cfg.transform, cfg.window, args.seed, 1 if args.quick else 12,
+                           progress, lambda m: None)
+        timings["real2real_s"] = time.perf_counter() - t0
+        print(format_report(ref, title="real2real (1750 rpm)"))
+        timings["total_s"] = time.perf_counter() - t_start
+        print("\ntimings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+        if args.json:
+            args.json.write_text(json.dumps({"sim2real": res, "tables": summary, "real2real": ref,
+                                             "timings": timings, "config": str(args.config),
+                                             "sim2real_config": ckpt["sim2real_config"]}, indent=1, default=str))
+        print(f"sim2real_macro_accuracy={res['macro_accuracy']:.4f}")
+        print(f"real2real_macro_accuracy={ref['macro_accuracy']:.4f}")
+    finally:
+        if args.work is None:
+            shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,312 @@
+"""Training on synthetic records only for real machines: nuisance augmentation and the training loop.
+
+The simulator models the bearing, its housing and one sensor resonance; a real test rig adds things it
+does not model.  :func:`augment` adds them to every simulated window during training (a fresh draw every
+epoch), so the classifier learns to ignore them rather than to rely on their absence:
+
+* **sensor direction**: the simulated housing has uncoupled x and y; a real housing couples them, so the
+  accelerometer (vertical on CWRU's drive end) also sees the horizontal response.  The training signal is
+  ``y cos(a) + x sin(a)`` with ``a`` uniform in [0, 2 pi); without it an outer-race defect at 3 o'clock
+  (90 deg) is almost invisible in the simulated y channel while CWRU's @3 records are strong;
+* **shaft-synchronous modulation** (unbalance, misalignment, runout: 1x, 2x, 3x) and **line-frequency
+  modulation** (electromagnetic: harmonics of the 60 Hz supply, 2 x 60 = 120 Hz the strongest in
+  induction motors), as amplitude modulation of the signal;
+* **once-per-revolution impacts** (looseness, rub) through a random resonance;
+* **coloured background**: Gaussian noise through a random resonance (other structural modes, the
+  motor), and **random aperiodic impacts**;
+* **electromagnetic interference**: a tone between 2 kHz and fs/2 (CWRU's records carry some near
+  harmonics of about 4.2 kHz), amplitude-modulated at harmonics of the line frequency;
+* **shaft harmonics** as additive low-frequency tones;
+* **intermittent ball-defect contact**: a ball's spin axis wanders, so a defect on it passes through the
+  contact tracks only part of the time (Smith & Randall 2015 on CWRU's ball records).  In a fraction of
+  the ball windows the fault response is switched off in random segments (exponential lengths of
+  10-80 ms), replaced by fresh white noise at the record's noise floor (``noise_rms``, the simulator's
+  floor is white Gaussian, so the replaced segments are statistically a fault-free record).
+
+Nothing here looks at real records.  :func:`train_sim2real` trains the WDCNN of :mod:`generator.ml.model`
+on the :class:`generator.ml.transforms.BandEnvelopeOrder` spectra of augmented random-offset windows and
+returns a model file dict (:func:`generator.ml.train.make_checkpoint`) that ``faultgen evaluate`` applies
+to CWRU records unchanged (the transform is in the file; the augmentation is training-only).
+Determinism: every random draw comes from ``config.seed`` (numpy ``SeedSequence`` per epoch, torch
+fork_rng), so a rerun gives the same model bit for bit on the same machine and library versions.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from . import CLASSES
+from .dataset import WindowDataset, open_sources
+from . import transforms as T
+
+
+@dataclass
+class Sim2RealConfig:
+    window: int = 4096
+    windows_per_record: int = 4  # random-offset windows per record and epoch
+    epochs: int = 12
+    batch_size: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    seed: int = 0
+    coord: bool = True  # the order as an extra input channel (see generator.ml.model.WDCNN)
+    members: int = 3  # models trained side by side on the same windows, averaged (an ensemble)
+    transform: list = field(default_factory=lambda: [T.BandEnvelopeOrder().spec()])
+    mix_directions: bool = True
+    am_shaft: float = 0.8  # max depth of the 1x modulation (2x: half, 3x: a quarter), applied with p = 0.8
+    am_line: float = 1.0  # max depth of each modulation at k x line_hz, k = 1..6 (p = 0.15 for k = 1, else 0.3)
+    line_hz: float = 60.0  # mains frequency of the motor's supply (CWRU: 60 Hz, US)
+    rev_impacts: float = 1.0  # max RMS of once-per-rev impacts relative to the signal, p = 0.4
+    colored: float = 1.0  # max RMS of resonant background noise relative to the signal, p = 0.7
+    spikes: float = 1.0  # max RMS of random aperiodic impacts relative to the signal, p = 0.4
+    emi: float = 1.0  # max amplitude of an electromagnetic-interference tone (2 kHz-fs/2) modulated at line-frequency harmonics, p = 0.5
+    tones: float = 2.0  # max amplitude of 1x, 2x, 3x tones relative to the signal RMS, p = 0.5 each
+    ball_gate: float = 0.6  # fraction of ball windows with intermittent defect contact
+    classes: list = field(default_factory=lambda: list(CLASSES))
+
+
+def _resonance(rng: np.random.Generator, n: int, length: int, fs: float, fmin: float = 300.0,
+               fmax: float | None = None) -> np.ndarray:
+    """Transfer functions [n, length // 2 + 1] of single resonances at random frequencies and damping."""
+    fmax = fmax or 0.97 * fs / 2
+    ff = np.fft.rfftfreq(length, 1.0 / fs)[None, :]
+    fc = rng.uniform(fmin, fmax, (n, 1))
+    zeta = rng.uniform(0.02, 0.2, (n, 1))
+    return 1.0 / (1.0 - (ff / fc) ** 2 + 2j * zeta * ff / fc)
+
+
+def _through(x: np.ndarray, h: np.ndarray) -> np.ndarray:
+    y = np.fft.irfft(np.fft.rfft(x, axis=1) * h, n=x.shape[1], axis=1)
+    return y / (y.std(axis=1, keepdims=True) + 1e-30)
+
+
+def gate_ball(s: np.ndarray, labels: np.ndarray, noise_rms: np.ndarray, rng: np.random.Generator,
+              fs: float, p: float, ball: int) -> np.ndarray:
+    """Intermittent ball-defect contact in a fraction ``p`` of the ball windows (see the module docstring)."""
+    out = s
+    n, length = s.shape
+    pick = np.flatnonzero((labels == ball) & (rng.random(n) < p))
+    ramp = np.ones(24) / 24.0  # 2 ms transitions at 12 kHz
+    for i in pick:
+        mean_on = rng.uniform(0.01, 0.08) * fs
+        p_on = rng.uniform(0.25, 0.75)
+        mean_off = mean_on * (1 - p_on) / p_on
+        g = np.zeros(length)
+        t, state = 0, bool(rng.random() < p_on)
+        while t < length:
+            d = int(rng.exponential(mean_on if state else mean_off)) + 1
+            g[t:t + d] = state
+            t += d
+            state = not state
+        g = np.convolve(g, ramp, mode="same")
+        out[i] = g * s[i] + np.sqrt(np.clip(1 - g * g, 0, 1)) * rng.standard_normal(length) * noise_rms[i]
+    return out
+
+
+def augment(xy: np.ndarray, speed_rpm: np.ndarray, noise_rms: np.ndarray, labels: np.ndarray,
+            rng: np.random.Generator, config: Sim2RealConfig, fs: float) -> np.ndarray:
+    """Simulated windows ``xy`` [n, 2 (x, y), length] -> one sensor channel [n, 1, length] with nuisances."""
+    c = config
+    n, _, length = xy.shape
+    t = np.arange(length) / fs
+    xy = xy.astype(np.float64)
+    if c.mix_directions:
+        a = rng.uniform(0, 2 * np.pi, (n, 1))
+        s = xy[:, 1] * np.cos(a) + xy[:, 0] * np.sin(a)
+    else:
+        s = xy[:, 1].copy()
+    if c.ball_gate > 0 and "ball" in c.classes:
+        s = gate_ball(s, labels, noise_rms, rng, fs, c.ball_gate, c.classes.index("ball"))
+    rms = s.std(axis=1, keepdims=True) + 1e-30
+    fr = (np.asarray(speed_rpm, dtype=np.float64) / 60.0)[:, None]
+
+    def rows(p):  # the windows that get a nuisance (probability p each)
+        return np.flatnonzero(rng.random(n) < p)
+
+    def depth(r, d):
+        return rng.uniform(0, d, (len(r), 1))
+
+    def cosine(r, f, harmonic=1.0):
+        return np.cos(2 * np.pi * harmonic * f * t[None, :] + rng.uniform(0, 2 * np.pi, (len(r), 1)))
+
+    m = np.ones((n, length))
+    if c.am_shaft:
+        r = rows(0.8)
+        for h, d in ((1, c.am_shaft), (2, c.am_shaft / 2), (3, c.am_shaft / 4)):
+            m[r] += depth(r, d) * cosine(r, fr[r], h)
+    if c.am_line:
+        for k in range(1, 7):  # harmonics of the 60 Hz supply, each on its own
+            r = rows(0.3 if k > 1 else 0.15)
+            m[r] += depth(r, c.am_line) * cosine(r, c.line_hz * k)
+    s = s * np.clip(m, 0, None)
+    if c.rev_impacts:
+        r = rows(0.4)
+        per = 1.0 / fr[r]
+        k = np.arange(int(np.ceil(length / fs * fr.max())) + 2)[None, :]
+        times = rng.uniform(0, 1, (len(r), 1)) * per + k * per + rng.normal(0, 0.02, (len(r), k.shape[1])) * per
+        idx = np.clip((times * fs).astype(np.int64), 0, length - 1)
+        imp = np.zeros((len(r), length))
+        np.put_along_axis(imp, idx, rng.uniform(0.3, 1.0, idx.shape), axis=1)
+        s[r] += depth(r, c.rev_impacts) * rms[r] * _through(imp, _resonance(rng, len(r), length, fs))
+    if c.colored:
+        r = rows(0.7)
+        noise = _through(rng.standard_normal((len(r), length)), _resonance(rng, len(r), length, fs, fmin=200.0))
+        s[r] += depth(r, c.colored) * rms[r] * noise
+    if c.spikes:
+        r = rows(0.4)
+        count = rng.poisson(rng.uniform(0, 30, len(r)) * length / fs)
+        imp = np.zeros((len(r), length))
+        which = np.repeat(np.arange(len(r)), count)
+        imp[which, rng.integers(0, length, len(which))] = rng.standard_normal(len(which))
+        s[r] += depth(r, c.spikes) * rms[r] * _through(imp, _resonance(rng, len(r), length, fs))
+    if c.emi:
+        r = rows(0.5)
+        env = np.ones((len(r), length))
+        for k in range(1, 5):
+            pick = rng.random((len(r), 1)) < 0.5
+            env += pick * depth(r, 1.0) * cosine(r, c.line_hz * k)
+        carrier = np.cos(2 * np.pi * rng.uniform(2000.0, 0.97 * fs / 2, (len(r), 1)) * t[None, :]
+                         + rng.uniform(0, 2 * np.pi, (len(r), 1)))
+        s[r] += depth(r, c.emi) * rms[r] * np.clip(env, 0, None) * carrier
+    if c.tones:
+        for h in (1, 2, 3):
+            r = rows(0.5)
+            s[r] += depth(r, c.tones) * rms[r] * cosine(r, fr[r], h)
+    return s[:, None, :].astype(np.float32)
+
+
+class SimRecords:
+    """Every simulated record of some corpora in memory (x and y channels), with speed, noise floor, class."""
+
+    def __init__(self, corpora: Sequence, classes: Sequence[str] = CLASSES):
+        ds = WindowDataset(open_sources(corpora), window=1, channels=("x", "y"), classes=classes, other="skip")
+        keep = np.flatnonzero(ds.records["label"] >= 0)
+        self.fs_hz = ds.fs_hz
+        self.length = int(ds.records["length"][keep].min())
+        self.signal = np.empty((len(keep), 2, self.length), dtype=np.float32)
+        for s_i, src in enumerate(ds.sources):
+            m = ds.records["source"][keep] == s_i
+            if m.any():
+                rows = ds.records["row"][keep][m]
+                self.signal[m] = src.read(rows, np.zeros(len(rows), dtype=np.int64), self.length, ds._chan_idx[s_i])
+        self.labels = ds.records["label"][keep]
+        self.speed_rpm = ds.records["speed_rpm"][keep].astype(np.float64)
+        self.noise_rms = ds.records["noise_rms"][keep].astype(np.float64)
+        self.records = {k: v[keep] for k, v in ds.records.items()}
+        self.dataset = ds
+        ds.close()
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+
+def epoch_features(sim: SimRecords, config: Sim2RealConfig, epoch: int, transform: T.Compose,
+                   chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """Features [n, 1, bins] and labels of ``windows_per_record`` augmented random windows per record."""
+    c = config
+    rng = np.random.default_rng(np.random.SeedSequence(c.seed, spawn_key=(epoch,)))
+    rec = np.repeat(np.arange(len(sim)), c.windows_per_record)
+    starts = rng.integers(0, sim.length - c.window + 1, len(rec))
+    feats = np.empty((len(rec), 1, transform.out_length(c.window, sim.fs_hz)), dtype=np.float32)
+    for lo in range(0, len(rec), chunk):
+        r, s0 = rec[lo:lo + chunk], starts[lo:lo + chunk]
+        xy = sim.signal[r[:, None], :, s0[:, None] + np.arange(c.window)[None, :]].transpose(0, 2, 1)
+        x = augment(xy, sim.speed_rpm[r], sim.noise_rms[r], sim.labels[r], rng, c, sim.fs_hz)
+        feats[lo:lo + chunk] = transform(x, {"fs_hz": sim.fs_hz, "speed_rpm": sim.speed_rpm[r]})
+    return feats, sim.labels[rec]
+
+
+def train_sim2real(sim: SimRecords, config: Sim2RealConfig, progress: bool = True,
+                   log: Callable[[str], None] = print) -> tuple[nn.Module, list[dict]]:
+    """Train ``members`` WDCNNs (an :class:`generator.ml.model.Ensemble` when more than one) on augmented
+    synthetic windows; fresh augmentation and window offsets every epoch, shared by the members, which
+    differ in their initial weights, dropout and batch order."""
+    from tqdm import tqdm
+
+    from .model import Ensemble, arch_for, build_model, ensemble_arch
+    from .train import class_weight_tensor
+
+    c = config
+    if sim.length < c.window:
+        raise ValueError(f"records of {sim.length} samples are shorter than the {c.window}-sample window")
+    transform = T.from_spec(c.transform)
+    k = len(c.classes)
+    arch = arch_for(1, k, transform.out_length(c.window, sim.fs_hz))
+    arch["coord"] = bool(c.coord)
+    weights = class_weight_tensor(sim.labels, k, "balanced")
+    history: list[dict] = []
+    n_win = len(sim) * c.windows_per_record
+    steps_per_epoch = -(-n_win // c.batch_size)
+    loss_fn = nn.CrossEntropyLoss(weight=weights)
+    with torch.random.fork_rng(devices=[]):
+        members, opts, scheds, gens = [], [], [], []
+        for j in range(c.members):
+            torch.manual_seed(c.seed * 1000 + j)
+            net = build_model(arch)
+            net.arch = arch
+            opt = torch.optim.AdamW(net.parameters(), lr=c.lr, weight_decay=c.weight_decay)
+            members.append(net)
+            opts.append(opt)
+            scheds.append(torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=c.lr, total_steps=c.epochs * steps_per_epoch))
+            gens.append(torch.Generator().manual_seed(c.seed * 1000 + j))
+        for epoch in range(c.epochs):
+            t0 = time.perf_counter()
+            feats, labels = epoch_features(sim, c, epoch, transform)
+            t_feat = time.perf_counter() - t0
+            x_all, y_all = torch.from_numpy(feats), torch.from_numpy(labels.astype(np.int64))
+            total, correct, loss_sum = 0, 0, 0.0
+            for j, net in enumerate(members):
+                torch.manual_seed(c.seed * 1000 + j + 7919 * (epoch + 1))  # dropout
+                net.train()
+                perm = torch.randperm(len(y_all), generator=gens[j])
+                bar = tqdm(range(0, len(perm), c.batch_size), desc=f"epoch {epoch + 1}/{c.epochs} model {j + 1}",
+                           unit="batch", leave=False, disable=not progress, file=sys.stderr)
+                for i in bar:
+                    b = perm[i:i + c.batch_size]
+                    logits = net(x_all[b])
+                    loss = loss_fn(logits, y_all[b])
+                    opts[j].zero_grad(set_to_none=True)
+                    loss.backward()
+                    opts[j].step()
+                    scheds[j].step()
+                    total += len(b)
+                    loss_sum += loss.item() * len(b)
+                    correct += int((logits.argmax(1) == y_all[b]).sum())
+            entry = {"epoch": epoch + 1, "loss": loss_sum / total, "accuracy": correct / total,
+                     "features_s": round(t_feat, 2), "epoch_s": round(time.perf_counter() - t0, 2)}
+            history.append(entry)
+            log(f"epoch {epoch + 1}/{c.epochs}: loss {entry['loss']:.4f}, training accuracy {entry['accuracy']:.3f} "
+                f"({entry['epoch_s']:.0f} s, augmentation + transform {t_feat:.0f} s)")
+    if len(members) == 1:
+        model = members[0]
+    else:
+        model = Ensemble(members)
+        model.arch = ensemble_arch([arch] * len(members))
+    model.eval()
+    return model, history
+
+
+def make_model_file(model: nn.Module, sim: SimRecords, config: Sim2RealConfig, history: list[dict],
+                    corpora: Sequence) -> dict[str, Any]:
+    """The model file dict for ``faultgen evaluate``: one input channel (the sensor), the eval transform."""
+    from .train import TrainConfig, data_identity, make_checkpoint
+
+    view = WindowDataset(sim.dataset.sources, window=config.window, stride=config.window, channels=("y",),
+                         transform=config.transform, classes=config.classes, other="skip")
+    tc = TrainConfig(epochs=config.epochs, batch_size=config.batch_size, lr=config.lr,
+                     weight_decay=config.weight_decay, seed=config.seed, window=config.window,
+                     channels=["y"], transform=",".join(t["name"] for t in config.transform), val_fraction=0.0,
+                     classes=list(config.classes))
+    ckpt = make_checkpoint(model, view, tc, history, data_identity(corpora),
+                           {"train_records": len(sim), "val_records": 0,
+                            "train_windows_per_epoch": len(sim) * config.windows_per_record, "val_windows": 0})
+    ckpt["sim2real_config"] = asdict(config)
+    view.close()
+    return ckpt
