@@ -133,7 +133,8 @@ class BandEnvelopeOrder:
     Each band is filtered by keeping only its FFT bins (an ideal band-pass; the analytic signal comes
     with it, shifted to base band and decimated, which leaves the envelope unchanged), the squared
     magnitude is the squared envelope; its Hann-windowed amplitude spectrum (same resolution fs / n) is
-    interpolated linearly onto ``n_bins`` orders from 0 to ``max_order``.  Needs ``speed_rpm``.
+    interpolated linearly onto ``n_bins`` orders from 0 to ``max_order``.  A band holding less than
+    1e-10 of the window's power is left out.  Needs ``speed_rpm``.
     Output ``[batch, channels, n_bins]``.
     """
 
@@ -170,6 +171,7 @@ class BandEnvelopeOrder:
         frac = pos - lo
         rows = np.arange(b * c)[:, None]
         floor = orders > self.floor_order
+        power = (np.abs(spec) ** 2).sum(axis=-1)
         out = np.zeros((b * c, self.n_bins))
         for f_lo, f_hi in self.bands:
             k0, k1 = int(np.ceil(f_lo / df)), min(int(np.ceil(f_hi / df)), spec.shape[-1])
@@ -186,6 +188,9 @@ class BandEnvelopeOrder:
             hi = np.minimum(lo + 1, amp.shape[-1] - 1)
             s = amp[rows, np.minimum(lo, amp.shape[-1] - 1)] * (1 - frac) + amp[rows, hi] * frac
             s /= np.median(s[:, floor], axis=-1, keepdims=True) + 1e-30
+            # a band without signal (below 1e-10 of the window's power: rounding noise, an anti-alias
+            # filter's stop band) has no envelope to speak of and is left out
+            s[(np.abs(spec[:, k0:k1]) ** 2).sum(axis=-1) < 1e-10 * power] = 0.0
             np.maximum(out, s, out=out)
         return np.log1p(out).reshape(b, c, self.n_bins).astype(np.float32)
 

@@ -1,0 +1,114 @@
+"""The sim-to-real pipeline: band envelope order spectra, nuisance augmentation, the ensemble, and a smoke
+run of benchmarks/sim2real_cwru.py on a tiny corpus (real CWRU records from ../shared/cwru)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from generator.ml import CLASSES, transforms as T
+from generator.ml import sim2real as S
+from generator.ml.model import Ensemble, arch_for, build_model, ensemble_arch
+from generator.ml.train import load_checkpoint
+
+from test_cwru import cwru_dir  # noqa: F401  (the real-records fixture)
+
+ROOT = Path(__file__).resolve().parents[1]
+FS = 12000.0
+
+
+def _am_noise(n, length, order, speed_rpm, band_hz, depth=0.8, seed=0, floor=0.05):
+    """Gaussian noise in a band, amplitude-modulated at ``order`` x shaft frequency, over a white floor."""
+    rng = np.random.default_rng(seed)
+    x = rng.standard_normal((n, length))
+    spec = np.fft.rfft(x, axis=1)
+    f = np.fft.rfftfreq(length, 1 / FS)
+    spec[:, (f < band_hz[0]) | (f > band_hz[1])] = 0
+    x = np.fft.irfft(spec, n=length, axis=1)
+    t = np.arange(length) / FS
+    x = x * (1 + depth * np.cos(2 * np.pi * order * speed_rpm / 60 * t))
+    return x + floor * x.std() * rng.standard_normal((n, length))
+
+
+@pytest.mark.parametrize("speed, band", [(1797.0, (2600, 3400)), (1730.0, (700, 1300)), (1750.0, (4600, 5600))])
+def test_envorder_puts_a_modulation_line_at_its_order_in_any_band(speed, band):
+    tr = T.from_spec([T.BandEnvelopeOrder().spec()])
+    x = _am_noise(4, 4096, 3.5848, speed, band)
+    out = tr(x[:, None, :].astype(np.float32), {"fs_hz": FS, "speed_rpm": np.full(4, speed)})
+    assert out.shape == (4, 1, 256) and out.dtype == np.float32
+    orders = np.linspace(0, 12, 256)
+    peak = orders[out[:, 0].mean(0)[orders > 0.5].argmax() + np.count_nonzero(orders <= 0.5)]
+    assert abs(peak - 3.5848) < 0.06
+    assert out[:, 0].mean(0).max() > np.median(out[:, 0]) + 0.8  # the line stands out of the floor (log 2)
+
+
+def test_envorder_is_gain_invariant_and_round_trips_its_spec():
+    tr = T.BandEnvelopeOrder(bands=[(500, 2000), (2000, 5000)], n_bins=128, max_order=10)
+    x = _am_noise(3, 2048, 5.4152, 1772.0, (1000, 4000))[:, None, :]
+    ctx = {"fs_hz": FS, "speed_rpm": np.full(3, 1772.0)}
+    np.testing.assert_allclose(tr(x, ctx), tr(9.81 * x, ctx), rtol=1e-5, atol=1e-5)
+    again = T.from_spec(json.loads(json.dumps([tr.spec()])))
+    np.testing.assert_array_equal(again(x, ctx), tr(x, ctx))
+    assert again.needs_speed and again.spectral and tr.out_length(2048, FS) == 128
+
+
+def test_augment_is_seeded_and_keeps_shape():
+    cfg = S.Sim2RealConfig()
+    rng = np.random.default_rng(1)
+    xy = rng.standard_normal((16, 2, 4096)).astype(np.float32)
+    labels = np.arange(16) % 4
+    args = (xy, np.full(16, 1780.0), np.ones(16), labels)
+    a = S.augment(*args, np.random.default_rng(7), cfg, FS)
+    b = S.augment(*args, np.random.default_rng(7), cfg, FS)
+    c = S.augment(*args, np.random.default_rng(8), cfg, FS)
+    assert a.shape == (16, 1, 4096) and a.dtype == np.float32 and np.isfinite(a).all()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    # with every nuisance off and no direction mixing the window is the y channel, untouched
+    plain = S.Sim2RealConfig(mix_directions=False, am_shaft=0, am_line=0, rev_impacts=0, colored=0, spikes=0,
+                             emi=0, tones=0, ball_gate=0)
+    np.testing.assert_allclose(S.augment(*args, np.random.default_rng(7), plain, FS)[:, 0], xy[:, 1], rtol=1e-6)
+
+
+def test_ensemble_averages_member_probabilities():
+    arch = dict(arch_for(1, 4, 256), coord=True)
+    torch.manual_seed(0)
+    net = build_model(ensemble_arch([arch, arch]))
+    assert isinstance(net, Ensemble) and net.head[-1].out_features == 4
+    net.eval()
+    x = torch.randn(5, 1, 256)
+    with torch.no_grad():
+        p = torch.softmax(net(x), 1)
+        q = torch.stack([torch.softmax(m(x), 1) for m in net.members]).mean(0)
+    torch.testing.assert_close(p, q)
+
+
+def _benchmark():
+    spec = importlib.util.spec_from_file_location("sim2real_cwru", ROOT / "benchmarks" / "sim2real_cwru.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmark_pipeline_on_a_tiny_corpus(tmp_path, cwru_dir, capsys):  # noqa: F811
+    bench = _benchmark()
+    out_json, model = tmp_path / "res.json", tmp_path / "sim2real.pt"
+    assert bench.main(["--quick", "--cwru", str(cwru_dir), "--work", str(tmp_path / "work"), "--jobs", "1",
+                       "--json", str(out_json), "--model", str(model)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-2].startswith("sim2real_macro_accuracy=") and lines[-1].startswith("real2real_macro_accuracy=")
+    for line in lines[-2:]:
+        assert 0.0 <= float(line.split("=")[1]) <= 1.0
+    res = json.loads(out_json.read_text())
+    speeds = {round(r["speed_rpm"]) for r in res["sim2real"]["per_record"]}
+    assert speeds == {1797, 1772, 1750} and "1797/normal" in res["tables"] and "all/macro" in res["tables"]
+    assert res["real2real"]["per_class"]["normal"]["windows"] == 0  # 1750 rpm has no normal record
+    ckpt, net = load_checkpoint(model)
+    assert ckpt["channels"] == ["y"] and ckpt["transform"][0]["name"] == "envorder"
+    assert ckpt["arch"]["name"] == "ensemble" and ckpt["classes"] == list(CLASSES)
+    assert (tmp_path / "work" / "corpus" / "manifest.json").is_file()
