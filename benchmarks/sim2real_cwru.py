@@ -45,6 +45,7 @@ from generator.ml import CLASSES  # noqa: E402
 
 CONFIG = ROOT / "configs" / "cwru_sim2real.toml"
 SPEEDS = (1797, 1772, 1750)
+TUNING_SPEED = 1797  # every tuning decision is made on these records only
 
 
 def default_cwru() -> Path:
@@ -148,6 +149,11 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, help="write the results (tables, evaluation, timings) here")
     p.add_argument("--model", type=Path, help="also save the sim-trained model file here")
     p.add_argument("--quick", action="store_true", help="tiny corpus and 1 epoch: a smoke test, not a result")
+    p.add_argument("--tune", action="store_true", help="tuning run: evaluate on the 1797 rpm records only and "
+                   "skip the real-to-real reference (it tests on 1750 rpm), so 1772 and 1750 rpm stay untouched")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a field of generator.ml.sim2real.Sim2RealConfig (VALUE in JSON), e.g. "
+                   "--option epochs=16; repeatable")
     args = p.parse_args(argv)
 
     import torch
@@ -162,8 +168,16 @@ def main(argv=None) -> int:
     if not args.cwru.is_dir():
         raise SystemExit(f"{args.cwru}: no such folder (give --cwru or set FAULTGEN_CWRU_DIR)")
     files = drive_end_records(args.cwru)
+    if args.tune:
+        files = [f for f in files if round(f.record.speed_rpm) == TUNING_SPEED]
     if not files:
         raise SystemExit(f"{args.cwru}: no CWRU drive-end records")
+    options = {}
+    for item in args.option:
+        key, sep, value = item.partition("=")
+        if not sep or key not in S.Sim2RealConfig.__dataclass_fields__:
+            raise SystemExit(f"--option {item}: expected KEY=VALUE with KEY a field of Sim2RealConfig")
+        options[key] = json.loads(value)
     work = args.work or Path(tempfile.mkdtemp(prefix="sim2real-"))
     work.mkdir(parents=True, exist_ok=True)
     progress = sys.stderr.isatty()
@@ -174,7 +188,7 @@ def main(argv=None) -> int:
               f"into {corpus} ({args.jobs} jobs)", flush=True)
         timings["simulate_s"] = simulate_corpus(args.config, corpus, args.jobs, args.quick)
         t0 = time.perf_counter()
-        cfg = S.Sim2RealConfig(seed=args.seed)
+        cfg = S.Sim2RealConfig(**{"seed": args.seed, **options})
         if args.quick:
             cfg.epochs, cfg.members, cfg.window, cfg.windows_per_record = 1, 2, 2048, 1
         sim = S.SimRecords([corpus], classes=cfg.classes)
@@ -197,6 +211,18 @@ def main(argv=None) -> int:
         rows, summary = table(res["per_record"])
         print("\nper speed and class (window recall = share of windows right; record recall = majority votes right)")
         print("\n".join(rows))
+        if args.tune:
+            print("per record (votes: " + ", ".join(cfg.classes) + ")")
+            for r in res["per_record"]:
+                print(f"  {r['file']:<24} {r['class']:<11} -> {r['predicted']:<11} {r['window_accuracy']:5.2f} "
+                      f"votes {[r['votes'][c] for c in cfg.classes]}")
+            timings["total_s"] = time.perf_counter() - t_start
+            print("\ntimings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+            if args.json:
+                args.json.write_text(json.dumps({"sim2real": res, "tables": summary, "timings": timings,
+                                                 "sim2real_config": ckpt["sim2real_config"]}, indent=1, default=str))
+            print(f"tuning_{TUNING_SPEED}_macro_accuracy={res['macro_accuracy']:.4f}")
+            return 0
 
         t0 = time.perf_counter()
         print("real2real reference: the same transform and network trained on the CWRU 1797 + 1772 rpm records, "

@@ -69,6 +69,9 @@ class Sim2RealConfig:
     emi: float = 1.0  # max amplitude of an electromagnetic-interference tone (2 kHz-fs/2) modulated at line-frequency harmonics, p = 0.5
     tones: float = 2.0  # max amplitude of 1x, 2x, 3x tones relative to the signal RMS, p = 0.5 each
     ball_gate: float = 0.6  # fraction of ball windows with intermittent defect contact
+    weak: float = 0.0  # fraction of fault windows brought to a weak fault-to-background ratio (white floor added)
+    weak_ratio: tuple = (0.7, 5.0)  # log-uniform range of that ratio (fault RMS / background RMS)
+    rotating_load: float = 0.0  # max depth of the rotating-load modulation of ball windows at (1 - FTF) x shaft, p = 0.7
     classes: list = field(default_factory=lambda: list(CLASSES))
 
 
@@ -110,9 +113,52 @@ def gate_ball(s: np.ndarray, labels: np.ndarray, noise_rms: np.ndarray, rng: np.
     return out
 
 
+FTF_ORDER_6205 = 0.39828  # CWRU's drive-end bearing: cage speed / shaft speed
+
+
+def rotating_load(s: np.ndarray, rows: np.ndarray, f_rel: np.ndarray, rng: np.random.Generator, fs: float,
+                  depth: float, p: float) -> np.ndarray:
+    """A load that turns with the shaft (unbalance, a bent shaft) loads a defective ball most when the ball
+    passes under it: the ball's impacts are modulated at the ball's speed relative to the shaft, (1 - FTF)
+    x shaft, with harmonics (the load acts on one side only).  Applied to a fraction ``p`` of ``rows``."""
+    n, length = s.shape
+    pick = np.flatnonzero(rows & (rng.random(n) < p))
+    if not len(pick):
+        return s
+    t = np.arange(length) / fs
+    phase = 2 * np.pi * f_rel[pick] * t[None, :] + rng.uniform(0, 2 * np.pi, (len(pick), 1))
+    d = rng.uniform(0, depth, (len(pick), 1))
+    sharp = rng.uniform(1.0, 3.0, (len(pick), 1))  # 1: a sinusoid; larger: a narrower loaded arc, more harmonics
+    m = (1 - d) + d * (0.5 * (1 + np.cos(phase))) ** sharp * (1 + sharp)  # mean about 1
+    out = s.copy()
+    out[pick] = s[pick] * m
+    return out
+
+
+def weaken(s: np.ndarray, rows: np.ndarray, noise_rms: np.ndarray, rng: np.random.Generator, p: float,
+           ratio: tuple) -> np.ndarray:
+    """Raise the white background of a fraction ``p`` of the fault windows ``rows`` until the fault's RMS is
+    ``ratio`` (log-uniform) times the background's: real faults range from barely above the rig's floor to
+    far above it (CWRU 1797 rpm: fault-record RMS / normal-record RMS 1.4-29), the simulated ones mostly lie
+    at the strong end.  The simulator's floor (``noise_rms``, white) is counted in the background."""
+    n, length = s.shape
+    pick = np.flatnonzero(rows & (rng.random(n) < p))
+    if not len(pick):
+        return s
+    fault = np.sqrt(np.clip(s[pick].var(axis=1) - noise_rms[pick] ** 2, 0, None))
+    q = np.exp(rng.uniform(np.log(ratio[0]), np.log(ratio[1]), len(pick)))
+    extra = np.sqrt(np.clip((fault / q) ** 2 - noise_rms[pick] ** 2, 0, None))
+    out = s.copy()
+    out[pick] = s[pick] + extra[:, None] * rng.standard_normal((len(pick), length))
+    return out
+
+
 def augment(xy: np.ndarray, speed_rpm: np.ndarray, noise_rms: np.ndarray, labels: np.ndarray,
-            rng: np.random.Generator, config: Sim2RealConfig, fs: float) -> np.ndarray:
-    """Simulated windows ``xy`` [n, 2 (x, y), length] -> one sensor channel [n, 1, length] with nuisances."""
+            rng: np.random.Generator, config: Sim2RealConfig, fs: float,
+            ftf_order: np.ndarray | float = FTF_ORDER_6205) -> np.ndarray:
+    """Simulated windows ``xy`` [n, 2 (x, y), length] -> one sensor channel [n, 1, length] with nuisances.
+
+    ``ftf_order``: cage speed / shaft speed of each window's bearing (the rotating-load modulation)."""
     c = config
     n, _, length = xy.shape
     t = np.arange(length) / fs
@@ -124,8 +170,14 @@ def augment(xy: np.ndarray, speed_rpm: np.ndarray, noise_rms: np.ndarray, labels
         s = xy[:, 1].copy()
     if c.ball_gate > 0 and "ball" in c.classes:
         s = gate_ball(s, labels, noise_rms, rng, fs, c.ball_gate, c.classes.index("ball"))
-    rms = s.std(axis=1, keepdims=True) + 1e-30
     fr = (np.asarray(speed_rpm, dtype=np.float64) / 60.0)[:, None]
+    if c.rotating_load and "ball" in c.classes:
+        s = rotating_load(s, labels == c.classes.index("ball"), fr * (1.0 - np.broadcast_to(ftf_order, (n,))[:, None]),
+                          rng, fs, c.rotating_load, p=0.7)
+    if c.weak:
+        s = weaken(s, labels != c.classes.index("normal") if "normal" in c.classes else np.ones(n, bool),
+                   np.asarray(noise_rms, dtype=np.float64), rng, c.weak, c.weak_ratio)
+    rms = s.std(axis=1, keepdims=True) + 1e-30
 
     def rows(p):  # the windows that get a nuisance (probability p each)
         return np.flatnonzero(rng.random(n) < p)
@@ -199,6 +251,7 @@ class SimRecords:
         self.labels = ds.records["label"][keep]
         self.speed_rpm = ds.records["speed_rpm"][keep].astype(np.float64)
         self.noise_rms = ds.records["noise_rms"][keep].astype(np.float64)
+        self.ftf_order = (ds.records["ftf_hz"][keep] / ds.records["shaft_hz"][keep]).astype(np.float64)
         self.records = {k: v[keep] for k, v in ds.records.items()}
         self.dataset = ds
         ds.close()
@@ -218,7 +271,7 @@ def epoch_features(sim: SimRecords, config: Sim2RealConfig, epoch: int, transfor
     for lo in range(0, len(rec), chunk):
         r, s0 = rec[lo:lo + chunk], starts[lo:lo + chunk]
         xy = sim.signal[r[:, None], :, s0[:, None] + np.arange(c.window)[None, :]].transpose(0, 2, 1)
-        x = augment(xy, sim.speed_rpm[r], sim.noise_rms[r], sim.labels[r], rng, c, sim.fs_hz)
+        x = augment(xy, sim.speed_rpm[r], sim.noise_rms[r], sim.labels[r], rng, c, sim.fs_hz, sim.ftf_order[r])
         feats[lo:lo + chunk] = transform(x, {"fs_hz": sim.fs_hz, "speed_rpm": sim.speed_rpm[r]})
     return feats, sim.labels[rec]
 
