@@ -16,6 +16,8 @@ CASES = {
     "outer+inner+ball, paper friction": ("cwru_outer_race", "fault.type=outer_race+inner_race+ball",
                                          "model.friction_coefficient=0.1", "model.clearance_um=2",
                                          "fault.position_deg=10"),
+    # another contact law takes the kernel's full step throughout (the clear step is for n = 1.5)
+    "ball, contact exponent 10/9": ("cwru_ball", "model.contact_exponent=1.1111111111111112"),
 }
 
 

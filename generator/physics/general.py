@@ -49,20 +49,22 @@ N_PARAMS = 21
 D_KIND, D_LEAD, D_HALF, D_BODY_R, D_RACE_R, D_SIGMA, D_DELTA, D_DEPTH, D_FIMP, D_ETA, D_BALL = range(11)
 N_DEFECT_COLS = 11
 
+_FAST = {"contract"}  # fused multiply-adds allowed, nothing else (see integrate_general)
 _RESYNC = 1024
+_INV6, _INV12, _INV20, _INV30 = 1.0 / 6.0, 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0  # no division in the loop
 _WINDOW_MARGIN = 1e-9  # relative and absolute (rad) safety margin of the defect-window skip
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _rotate(s, c, delta):
     """(sin, cos) of a + delta from (sin a, cos a), delta small (|delta| < 0.01 rad: Taylor to delta^6)."""
     d2 = delta * delta
-    sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
-    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+    sd = delta * (1.0 - d2 * _INV6 * (1.0 - d2 * _INV20))
+    cd = 1.0 - d2 * 0.5 * (1.0 - d2 * _INV12 * (1.0 - d2 * _INV30))
     return s * cd + c * sd, c * cd - s * sd
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def profile(angle, half, body_r, ball_r, race_r, sigma, delta, depth):
     """Pit profile H for a ball ``angle`` past the leading edge (see excitation.defect_profile)."""
     if angle < 0.0 or angle > 2.0 * half:
@@ -76,14 +78,14 @@ def profile(angle, half, body_r, ball_r, race_r, sigma, delta, depth):
     return h if h < depth else depth
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _wrap(a):
     two_pi = 2.0 * math.pi
     a = a % two_pi
     return a
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p, dfx, h, skip_until):
     """Excitation at one time level ``lv``: H of every ball into ``h[lv]``; returns the impact force.
 
@@ -165,15 +167,16 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
     return fsx, fsy
 
 
-@njit(inline="always", error_model="numpy")
-def _deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, sin_c, cos_c, rot_sin, rot_cos, h, lv, fsx, fsy,
-           p, housing):
-    """Accelerations (ax, ay, axh, ayh, arx, ary) of one state (velocities are the state's own).
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, p, housing):
+    """Accelerations (ax, ay, axh, ayh, arx, ary) of one state (velocities are the state's own) at a
+    time ``level`` = (sin, cos of the cage angle, every ball's cos o_j, sin o_j and H_j, impact force x, y).
 
     Ball j sits at the cage angle plus its fixed offset, so with u, w the relative displacement turned
     into the cage's frame, delta_j = u cos(o_j) + w sin(o_j) - C_r - H_j, and the force sums are
     accumulated in the cage frame and turned back once: no per-ball sin/cos at any stage.
     """
+    sin_c, cos_c, rot_cos, rot_sin, h, fsx, fsy = level
     rel_x, rel_y, rel_vx, rel_vy = x - xh, y - yh, vx - vxh, vy - vyh
     k_hertz = p[P_K]
     exponent = p[P_EXP]
@@ -183,10 +186,10 @@ def _deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, sin_c, cos_c, rot_s
     w = rel_x * cos_c - rel_y * sin_c
     acc_c = 0.0  # sum q_j cos(o_j)
     acc_s = 0.0  # sum q_j sin(o_j)
-    for j in range(h.shape[1]):
-        rc = rot_cos[lv, j]
-        rs = rot_sin[lv, j]
-        d = u * rc + w * rs - clearance - h[lv, j]
+    for j in range(h.shape[0]):
+        rc = rot_cos[j]
+        rs = rot_sin[j]
+        d = u * rc + w * rs - clearance - h[j]
         if d > 0.0:
             if exponent == 1.5:
                 q = k_hertz * d * math.sqrt(d)
@@ -213,25 +216,102 @@ def _deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, sin_c, cos_c, rot_s
     return ax, ay, axh, ayh, fr_x * p[P_INV_MR], fr_y * p[P_INV_MR]
 
 
-@njit(inline="always", error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _deriv_clear(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, q, housing):
+    """:func:`_deriv_full` without excitation (H = 0, no impact force) and with K_p and friction folded
+    into per-ball constants, ``level`` = (sin, cos of the cage angle, cos o_j, sin o_j,
+    kp1_j = K_p (cos o_j - mu sin o_j), kp2_j = K_p (sin o_j + mu cos o_j)), for the Hertz exponent 1.5:
+
+        sum_j q_j (sin phi_j + mu cos phi_j) = S P + C Q,  sum_j q_j (cos phi_j - mu sin phi_j) = C P - S Q,
+        P = sum_j delta_j^1.5 kp1_j,  Q = sum_j delta_j^1.5 kp2_j.
+    """
+    sin_c, cos_c, rc, rs, kp1, kp2 = level
+    k_hertz, exponent, clearance, damping, inv_m, fx, fy, kh, ch, kr, cr, inv_mh, inv_mr = q
+    rel_x, rel_y, rel_vx, rel_vy = x - xh, y - yh, vx - vxh, vy - vyh
+    u = rel_x * sin_c + rel_y * cos_c
+    w = rel_x * cos_c - rel_y * sin_c
+    sp = 0.0
+    sq = 0.0
+    for j in range(rc.shape[0]):
+        d = u * rc[j] + w * rs[j] - clearance
+        if d > 0.0:
+            t = d * math.sqrt(d)
+            sp += t * kp1[j]
+            sq += t * kp2[j]
+    sum_x = sin_c * sp + cos_c * sq
+    sum_y = cos_c * sp - sin_c * sq
+    damp_x = damping * rel_vx
+    damp_y = damping * rel_vy
+    ax = (fx - damp_x - sum_x) * inv_m
+    ay = (fy - damp_y - sum_y) * inv_m
+    if not housing:
+        return ax, ay, 0.0, 0.0, 0.0, 0.0
+    fr_x = kr * (xh - rx) + cr * (vxh - vrx)
+    fr_y = kr * (yh - ry) + cr * (vyh - vry)
+    axh = (sum_x + damp_x - kh * xh - ch * vxh - fr_x) * inv_mh
+    ayh = (sum_y + damp_y - kh * yh - ch * vyh - fr_y) * inv_mh
+    return ax, ay, axh, ayh, fr_x * inv_mr, fr_y * inv_mr
+
+
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _rk4(deriv, s, level_a, level_b, level_c, params, housing, dt):
+    """One classical RK4 step of the 12-state system ``s`` (x, y, xh, yh, rx, ry, then the velocities)
+    with ``deriv(*state, level, params, housing)`` at the time levels t (a), t + dt/2 (b) and t + dt (c);
+    returns (the state at t + dt, the accelerations at t)."""
+    hd = 0.5 * dt
+    d6 = dt / 6.0
+    x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry = s
+    a1 = deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level_a, params, housing)
+    x2, y2, xh2, yh2, rx2, ry2 = x + hd * vx, y + hd * vy, xh + hd * vxh, yh + hd * vyh, rx + hd * vrx, ry + hd * vry
+    vx2, vy2, vxh2, vyh2 = vx + hd * a1[0], vy + hd * a1[1], vxh + hd * a1[2], vyh + hd * a1[3]
+    vrx2, vry2 = vrx + hd * a1[4], vry + hd * a1[5]
+    a2 = deriv(x2, y2, xh2, yh2, rx2, ry2, vx2, vy2, vxh2, vyh2, vrx2, vry2, level_b, params, housing)
+    x3, y3, xh3, yh3, rx3, ry3 = x + hd * vx2, y + hd * vy2, xh + hd * vxh2, yh + hd * vyh2, rx + hd * vrx2, ry + hd * vry2
+    vx3, vy3, vxh3, vyh3 = vx + hd * a2[0], vy + hd * a2[1], vxh + hd * a2[2], vyh + hd * a2[3]
+    vrx3, vry3 = vrx + hd * a2[4], vry + hd * a2[5]
+    a3 = deriv(x3, y3, xh3, yh3, rx3, ry3, vx3, vy3, vxh3, vyh3, vrx3, vry3, level_b, params, housing)
+    x4, y4, xh4, yh4, rx4, ry4 = x + dt * vx3, y + dt * vy3, xh + dt * vxh3, yh + dt * vyh3, rx + dt * vrx3, ry + dt * vry3
+    vx4, vy4, vxh4, vyh4 = vx + dt * a3[0], vy + dt * a3[1], vxh + dt * a3[2], vyh + dt * a3[3]
+    vrx4, vry4 = vrx + dt * a3[4], vry + dt * a3[5]
+    a4 = deriv(x4, y4, xh4, yh4, rx4, ry4, vx4, vy4, vxh4, vyh4, vrx4, vry4, level_c, params, housing)
+    new = (x + d6 * (vx + 2.0 * vx2 + 2.0 * vx3 + vx4),
+           y + d6 * (vy + 2.0 * vy2 + 2.0 * vy3 + vy4),
+           xh + d6 * (vxh + 2.0 * vxh2 + 2.0 * vxh3 + vxh4),
+           yh + d6 * (vyh + 2.0 * vyh2 + 2.0 * vyh3 + vyh4),
+           rx + d6 * (vrx + 2.0 * vrx2 + 2.0 * vrx3 + vrx4),
+           ry + d6 * (vry + 2.0 * vry2 + 2.0 * vry3 + vry4),
+           vx + d6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+           vy + d6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+           vxh + d6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]),
+           vyh + d6 * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3]),
+           vrx + d6 * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4]),
+           vry + d6 * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5]))
+    return new, a1
+
+
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _cage_trig(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle):
+    """sin, cos of the cage angle at half-step ``hs`` from those at ``hs - 1``: rotated by the small
+    increment, resynchronised with exact values every ``_RESYNC`` half-steps."""
+    if hs % _RESYNC == 0:
+        return math.sin(cage), math.cos(cage)
+    return _rotate(sin_c, cos_c, cage - cage_ratio * shaft_angle[hs - 1])
+
+
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch, rev, next_switch,
              eps, walk, prev, lv, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest):
-    """Ball geometry at half-step ``hs``: the cage's sin/cos rotated from the previous half-step
-    (resynchronised every ``_RESYNC``), the balls' offsets ``rot_*`` copied from the previous level's
-    level ``prev`` and updated for balls that passed the top, and the excitation; returns
-    (sin, cos, fsx, fsy).  Each level keeps its own offsets, so every RK4 stage uses those of its time.
-
+    """Ball geometry at half-step ``hs``: the cage's sin/cos (:func:`_cage_trig`), the balls' offsets
+    ``rot_*`` copied from level ``prev`` and updated for balls that passed the top, and the excitation;
+    returns (sin, cos, fsx, fsy, dirty, earliest).  Each level keeps its own offsets, so every RK4 stage
+    uses those of its time.
     """
     if dirty > 0:
         for j in range(n):
             rot_sin[lv, j] = rot_sin[prev, j]
             rot_cos[lv, j] = rot_cos[prev, j]
         dirty -= 1
-    if hs % _RESYNC == 0:
-        sin_c = math.sin(cage)
-        cos_c = math.cos(cage)
-    else:
-        sin_c, cos_c = _rotate(sin_c, cos_c, cage - cage_ratio * shaft_angle[hs - 1])
+    sin_c, cos_c = _cage_trig(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle)
     n_walk = walk.shape[0]
     two_pi = 2.0 * math.pi
     if cage >= earliest:
@@ -257,7 +337,49 @@ def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega
     return sin_c, cos_c, fsx, fsy, dirty, earliest
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _clear_until(earliest, eps, p, dfx, skip_until, cage_ratio):
+    """The shaft angle below which no ball can be inside a pit and none passes the top.
+
+    Every progress variable of :func:`_level` is linear in the shaft angle (the cage angle is
+    ``cage_ratio`` times it), so each pit's ``skip_until`` and the next top passage ``earliest`` (a cage
+    angle) turn into shaft angles; the relative margin of 1e-12 covers the rounding of that conversion
+    (``skip_until`` keeps its own margin of 1e-9 on top).
+    """
+    t = earliest / cage_ratio
+    for d in range(dfx.shape[0]):
+        kind = int(dfx[d, D_KIND])
+        if kind == OUTER:
+            td = skip_until[d] / cage_ratio
+        elif kind == INNER:
+            td = skip_until[d] / (1.0 - cage_ratio)
+        else:
+            td = (skip_until[d] / p[P_SPIN_RATIO] - eps[int(dfx[d, D_BALL])]) / cage_ratio
+        if td < t:
+            t = td
+    return t - 1e-12 * abs(t) - 1e-12
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
+               rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest, housing, dt):
+    """A step with every level's geometry and excitation (a ball may be inside a pit, offsets may
+    change); compiled apart from the loop (inlined, its second RK4 copy made the compiler's code for the
+    clear step slower).  Returns (state, accelerations at t, sin, cos, fsx, fsy at t + dt, dirty,
+    earliest)."""
+    sinb, cosb, fsxb, fsyb, dirty, earliest = _advance(
+        sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
+        rev, next_switch, eps, walk, la, lb, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest)
+    sinc, cosc, fsxc, fsyc, dirty, earliest = _advance(
+        sinb, cosb, cage_ratio * shaft_angle[hs + 1], hs + 1, cage_ratio, shaft_angle, shaft_speed, omega0, n,
+        pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest)
+    new, a1 = _rk4(_deriv_full, s, (sina, cosa, rot_cos[la], rot_sin[la], h[la], fsxa, fsya),
+                   (sinb, cosb, rot_cos[lb], rot_sin[lb], h[lb], fsxb, fsyb),
+                   (sinc, cosc, rot_cos[lc], rot_sin[lc], h[lc], fsxc, fsyc), p, housing, dt)
+    return new, a1, sinc, cosc, fsxc, fsyc, dirty, earliest
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, walk, housing, out):
     """RK4 from ``state0`` (12,) for ``n_steps`` steps of a bearing with ``n`` balls.
 
@@ -266,8 +388,24 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     ``walk[n r - j + n]``, clamped).  ``dfx``: (n_defects, N_DEFECT_COLS).  Writes
     ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt.  Returns (status, steps_done).
 
-    The state is held in scalars and the three time levels (t, t + dt/2, t + dt) in separate arrays
-    swapped after each step, so the loop allocates nothing.
+    Two kinds of step share one RK4 (:func:`_rk4`):
+
+    * the full step (:func:`_full_step`) computes every level's ball offsets and excitation (H and
+      impact force, :func:`_level`) and the contact forces with :func:`_deriv_full`;
+    * the clear step is taken while the shaft angle at t + dt stays below :func:`_clear_until`: no ball
+      can be inside a pit and none passes the top (its slip offset cannot change) during the step, so
+      H = 0 and no impact force at every level, all levels have the same offsets, and the contact forces
+      come from :func:`_deriv_clear` with per-ball constants (Hertz exponent 1.5 only).  For configs/cwru_ball.toml (ball defect,
+      1 % slip) about 95 % of the steps are clear.
+
+    The three time levels (t, t + dt/2, t + dt) of the full step live in rows of 2-D arrays whose roles
+    rotate, so the loop allocates nothing.
+
+    Numerics: besides IEEE operations the compiler may fuse a multiply and an add (``fastmath =
+    {"contract"}``: one rounding instead of two, about 10 % faster here); no reassociation.  A run is
+    reproducible bit for bit on a machine (any number of workers); on a CPU without FMA instructions
+    the results differ in the last bits.  The clear and the full step round differently (the folded
+    constants), by a few units in the last place.
     """
     n_walk = walk.shape[0]
     two_pi = 2.0 * math.pi
@@ -278,6 +416,8 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     p[P_INV_M] = 1.0 / p[P_MASS]
     p[P_INV_MH] = 1.0 / p[P_MH]
     p[P_INV_MR] = 1.0 / p[P_MR]
+    q = (p[P_K], p[P_EXP], p[P_CLEAR], p[P_DAMPING], p[P_INV_M], p[P_FX], p[P_FY], p[P_KH], p[P_CH], p[P_KR],
+         p[P_CR], p[P_INV_MH], p[P_INV_MR])  # the clear step's parameters, as scalars
     # per-ball offsets: revolution r_j counts passes of the top (phi_j = pi)
     eps = np.empty(n)
     rev = np.empty(n, dtype=np.int64)
@@ -285,6 +425,10 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     rot_sin = np.empty((3, n))  # per time level: sin/cos of each ball's offset from the cage angle
     rot_cos = np.empty((3, n))
     h = np.empty((3, n))  # per time level: H of each ball
+    c_cos = np.empty(n)  # the clear step's offsets and folded constants (1-D arrays load faster than rows)
+    c_sin = np.empty(n)
+    c_kp1 = np.empty(n)
+    c_kp2 = np.empty(n)
     cage0 = cage_ratio * shaft_angle[0]
     for j in range(n):
         r = int(math.floor((cage0 + j * pitch + math.pi) / two_pi))
@@ -297,29 +441,43 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     skip_until = np.full(dfx.shape[0], -math.inf)
     dirty = 4  # levels that must still copy their offset rows from the previous level
     earliest = -math.inf  # the smallest cage angle at which a ball passes the top
+    clear_until = -math.inf  # steps are clear while the shaft angle at t + dt stays below this
     sina = math.sin(cage0)
     cosa = math.cos(cage0)
     fsxa, fsya = _level(sina, cosa, cage0, shaft_angle[0], 1.0, rot_sin, rot_cos, la, eps, p, dfx, h,
                         skip_until)
-    x, y, xh, yh, rx, ry = state0[0], state0[1], state0[2], state0[3], state0[4], state0[5]
-    vx, vy, vxh, vyh, vrx, vry = state0[6], state0[7], state0[8], state0[9], state0[10], state0[11]
+    s = (state0[0], state0[1], state0[2], state0[3], state0[4], state0[5],
+         state0[6], state0[7], state0[8], state0[9], state0[10], state0[11])
     runaway2 = p[P_RUNAWAY] * p[P_RUNAWAY]
-    hd = 0.5 * dt
-    d6 = dt / 6.0
+    sqrt_law = p[P_EXP] == 1.5  # other contact exponents take the full step throughout
     for i in range(n_steps):
         hs = 2 * i + 1
-        sinb, cosb, fsxb, fsyb, dirty, earliest = _advance(sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio,
-                                          shaft_angle, shaft_speed, omega0, n, pitch, rev, next_switch, eps,
-                                          walk, la, lb, rot_sin, rot_cos, p, dfx, h, skip_until, dirty,
-                                          earliest)
-        sinc, cosc, fsxc, fsyc, dirty, earliest = _advance(sinb, cosb, cage_ratio * shaft_angle[hs + 1], hs + 1, cage_ratio,
-                                          shaft_angle, shaft_speed, omega0, n, pitch, rev, next_switch, eps,
-                                          walk, lb, lc, rot_sin, rot_cos, p, dfx, h, skip_until, dirty,
-                                          earliest)
-        a1 = _deriv(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, sina, cosa, rot_sin, rot_cos, h, la, fsxa,
-                    fsya, p, housing)
-        out[i, 0] = x
-        out[i, 1] = y
+        if shaft_angle[hs + 1] < clear_until:
+            # level a's excitation is zero too (the last full step found every ball clear of the pits)
+            sinb, cosb = _cage_trig(sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio, shaft_angle)
+            sinc, cosc = _cage_trig(sinb, cosb, cage_ratio * shaft_angle[hs + 1], hs + 1, cage_ratio, shaft_angle)
+            new, a1 = _rk4(_deriv_clear, s, (sina, cosa, c_cos, c_sin, c_kp1, c_kp2),
+                           (sinb, cosb, c_cos, c_sin, c_kp1, c_kp2), (sinc, cosc, c_cos, c_sin, c_kp1, c_kp2), q,
+                           housing, dt)
+            fsxa = 0.0
+            fsya = 0.0
+        else:
+            new, a1, sinc, cosc, fsxa, fsya, dirty, earliest = _full_step(
+                s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
+                rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest, housing, dt)
+            la, lc = lc, la  # level c becomes level a of the next step (rows swap roles, no copy)
+            if dirty == 0 and sqrt_law:  # every level has the same offsets again: the clear step's constants
+                mu = p[P_MU]
+                for j in range(n):
+                    c_cos[j] = rot_cos[la, j]
+                    c_sin[j] = rot_sin[la, j]
+                    c_kp1[j] = q[0] * (c_cos[j] - mu * c_sin[j])
+                    c_kp2[j] = q[0] * (c_sin[j] + mu * c_cos[j])
+                clear_until = _clear_until(earliest, eps, p, dfx, skip_until, cage_ratio)
+            else:
+                clear_until = -math.inf
+        out[i, 0] = s[0]
+        out[i, 1] = s[1]
         out[i, 2] = a1[0]
         out[i, 3] = a1[1]
         if housing:
@@ -328,41 +486,9 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
         else:
             out[i, 4] = a1[0]
             out[i, 5] = a1[1]
-        # stage 2 at t + dt/2
-        x2, y2, xh2, yh2, rx2, ry2 = x + hd * vx, y + hd * vy, xh + hd * vxh, yh + hd * vyh, rx + hd * vrx, ry + hd * vry
-        vx2, vy2, vxh2, vyh2 = vx + hd * a1[0], vy + hd * a1[1], vxh + hd * a1[2], vyh + hd * a1[3]
-        vrx2, vry2 = vrx + hd * a1[4], vry + hd * a1[5]
-        a2 = _deriv(x2, y2, xh2, yh2, rx2, ry2, vx2, vy2, vxh2, vyh2, vrx2, vry2, sinb, cosb, rot_sin, rot_cos,
-                    h, lb, fsxb, fsyb, p, housing)
-        # stage 3 at t + dt/2
-        x3, y3, xh3, yh3, rx3, ry3 = x + hd * vx2, y + hd * vy2, xh + hd * vxh2, yh + hd * vyh2, rx + hd * vrx2, ry + hd * vry2
-        vx3, vy3, vxh3, vyh3 = vx + hd * a2[0], vy + hd * a2[1], vxh + hd * a2[2], vyh + hd * a2[3]
-        vrx3, vry3 = vrx + hd * a2[4], vry + hd * a2[5]
-        a3 = _deriv(x3, y3, xh3, yh3, rx3, ry3, vx3, vy3, vxh3, vyh3, vrx3, vry3, sinb, cosb, rot_sin, rot_cos,
-                    h, lb, fsxb, fsyb, p, housing)
-        # stage 4 at t + dt
-        x4, y4, xh4, yh4, rx4, ry4 = x + dt * vx3, y + dt * vy3, xh + dt * vxh3, yh + dt * vyh3, rx + dt * vrx3, ry + dt * vry3
-        vx4, vy4, vxh4, vyh4 = vx + dt * a3[0], vy + dt * a3[1], vxh + dt * a3[2], vyh + dt * a3[3]
-        vrx4, vry4 = vrx + dt * a3[4], vry + dt * a3[5]
-        a4 = _deriv(x4, y4, xh4, yh4, rx4, ry4, vx4, vy4, vxh4, vyh4, vrx4, vry4, sinc, cosc, rot_sin, rot_cos,
-                    h, lc, fsxc, fsyc, p, housing)
-        x += d6 * (vx + 2.0 * vx2 + 2.0 * vx3 + vx4)
-        y += d6 * (vy + 2.0 * vy2 + 2.0 * vy3 + vy4)
-        xh += d6 * (vxh + 2.0 * vxh2 + 2.0 * vxh3 + vxh4)
-        yh += d6 * (vyh + 2.0 * vyh2 + 2.0 * vyh3 + vyh4)
-        rx += d6 * (vrx + 2.0 * vrx2 + 2.0 * vrx3 + vrx4)
-        ry += d6 * (vry + 2.0 * vry2 + 2.0 * vry3 + vry4)
-        vx += d6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
-        vy += d6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
-        vxh += d6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
-        vyh += d6 * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
-        vrx += d6 * (a1[4] + 2.0 * a2[4] + 2.0 * a3[4] + a4[4])
-        vry += d6 * (a1[5] + 2.0 * a2[5] + 2.0 * a3[5] + a4[5])
-        # level c becomes level a of the next step (swap buffers, no copy)
-        la, lc = lc, la
+        s = new
         sina, cosa = sinc, cosc
-        fsxa = fsxc
-        fsya = fsyc
+        x, y, xh, yh, rx, ry, vx, vy = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(vx) and math.isfinite(vy)
                 and math.isfinite(xh) and math.isfinite(yh) and math.isfinite(rx) and math.isfinite(ry)):
             return STATUS_NONFINITE, i + 1
