@@ -8,13 +8,17 @@ Measures, in one run, pinned to one core with one numba thread:
   the fast 2-DOF kernel (what `faultgen simulate configs/paper_1750rpm.toml` runs);
 * the same model through the general kernel (for comparison);
 * the richest model: CWRU drive-end bearing with a housing and sensor resonator, a ball defect and
-  1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel;
+  1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel, as `simulate()` runs it (only the
+  two sensor columns are kept at the integration rate; they are resampled to the 12 kHz output
+  afterwards) and, for comparison, with all six columns (inner ring x, y, ax, ay as well);
 * the baseline: scipy.integrate.solve_ivp (RK45, max_step = dt) on the same equations of the paper's
   model (the slow reference right-hand side of tests/naive.py), over a short span scaled to one
   simulated second (solve_ivp takes about a minute per simulated second).
 
-The kernels are timed with time.process_time over one simulated second (1e5 steps), best of
---repeats runs after a warm-up; the figures are CPU time of the integration only (no resampling).
+The kernels are timed with time.process_time (user + system CPU) over one simulated second (1e5
+steps), best of --repeats runs after a warm-up; the figures are CPU time of the integration only (no
+resampling), including the allocation of its input and output arrays (first-touch page faults cost a
+few ms per simulated second on a virtual machine when they are not reused).
 The last lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simulated_second=` and
 `scipy_ms_per_simulated_second=`.
 """
@@ -79,7 +83,7 @@ def main() -> None:
     import numba
 
     from generator import config
-    from generator.simulate import prepare, run_general_kernel, run_paper_kernel
+    from generator.simulate import prepare, run_general_kernel, run_kernel, run_paper_kernel
 
     paper = prepare(config.load(ROOT / "configs/paper_1750rpm.toml"))
     full = prepare(config.load(ROOT / "configs/cwru_ball.toml"))
@@ -88,14 +92,19 @@ def main() -> None:
     print(f"machine: {cpu_model()}, {os.cpu_count()} CPUs, pinned to 1; Python {platform.python_version()}, "
           f"numba {numba.__version__}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}")
     print(f"kernels: best of {args.repeats} x 1 simulated second ({n} RK4 steps, dt = {paper.dt:g} s), CPU time")
-    numba_ms = best_ms_per_second(run_paper_kernel, paper, n, args.repeats)
-    print(f"paper model, fast 2-DOF kernel:               {numba_ms:9.2f} ms per simulated second")
-    general_ms = best_ms_per_second(run_general_kernel, paper, n, args.repeats)
-    print(f"paper model, general kernel:                  {general_ms:9.2f} ms per simulated second")
-    full_ms = best_ms_per_second(run_general_kernel, full, n, args.repeats)
-    print(f"richest model (housing, ball defect, slip):   {full_ms:9.2f} ms per simulated second")
+    rows = [("paper model, fast 2-DOF kernel", run_paper_kernel, paper),
+            ("paper model, general kernel", run_general_kernel, paper),
+            ("richest model (housing, ball, slip), simulate's path",
+             lambda m, k: run_kernel(m, k, sensor_only=True), full),
+            ("richest model, all six columns", run_general_kernel, full)]
+    figures = []
+    for label, fn, model in rows:
+        cpu = best_ms_per_second(fn, model, n, args.repeats)
+        figures.append(cpu)
+        print(f"{label + ':':54s}{cpu:8.2f} ms per simulated second")
+    numba_ms, full_ms = figures[0], figures[2]
     scipy_ms = scipy_ms_per_second(paper, args.scipy_span)
-    print(f"paper model, solve_ivp RK45 (max_step = dt):  {scipy_ms:9.0f} ms per simulated second "
+    print(f"{'paper model, solve_ivp RK45 (max_step = dt):':54s}{scipy_ms:8.0f} ms per simulated second "
           f"(measured over {args.scipy_span:g} s, scaled)")
     print(f"speed-up of the fast kernel over solve_ivp: {scipy_ms / numba_ms:.0f}x")
     print(f"full_model_ms_per_simulated_second={full_ms:.3f}")

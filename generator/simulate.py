@@ -300,11 +300,11 @@ def slip_walk(model: Model, last_shaft_angle: float) -> np.ndarray:
     return np.cumsum(rng.normal(0.0, model.slip_sigma, n_walk))
 
 
-def run_general_kernel(model: Model, n_steps: int) -> np.ndarray:
-    """The general kernel; (n_steps, 6): x, y, ax, ay of the inner ring, sx, sy of the sensor."""
-    cfg = model.cfg
-    angles, speeds = shaft_motion(cfg, 2 * n_steps, model.dt)
-    out = np.empty((n_steps, 6))
+def run_general_kernel(model: Model, n_steps: int, sensor_only: bool = False) -> np.ndarray:
+    """The general kernel; (n_steps, 6): x, y, ax, ay of the inner ring, sx, sy of the sensor, or only
+    (sx, sy) with ``sensor_only`` (a third of the memory at the integration rate)."""
+    angles, speeds = shaft_motion(model.cfg, 2 * n_steps, model.dt)
+    out = np.empty((n_steps, 2 if sensor_only else 6))
     status, done = general.integrate_general(model.state0_general, n_steps, model.dt, model.p, model.dfx,
                                              angles, speeds, model.bearing.n_balls,
                                              slip_walk(model, angles[-1]), model.housing, out)
@@ -313,14 +313,15 @@ def run_general_kernel(model: Model, n_steps: int) -> np.ndarray:
     return out
 
 
-def run_kernel(model: Model, n_steps: int) -> np.ndarray:
+def run_kernel(model: Model, n_steps: int, sensor_only: bool = False) -> np.ndarray:
     """Integrate ``n_steps`` from the static state: columns x, y, ax, ay (inner ring) and, with the
     general kernel, sx, sy (sensor); the last two columns are always the sensor's accelerations (the
-    paper's model has no housing: its sensor is the inner ring).  Uses the fast paper kernel when it
-    computes exactly this model, else the general one."""
+    paper's model has no housing: its sensor is the inner ring).  ``sensor_only``: just those two.
+    Uses the fast paper kernel when it computes exactly this model, else the general one."""
     if model.paper_compatible:
-        return run_paper_kernel(model, n_steps)
-    return run_general_kernel(model, n_steps)
+        raw = run_paper_kernel(model, n_steps)
+        return raw[:, 2:] if sensor_only else raw
+    return run_general_kernel(model, n_steps, sensor_only)
 
 
 def record_params(model: Model, seed: int) -> dict[str, Any]:
@@ -341,8 +342,7 @@ def simulate(cfg: dict[str, Any]) -> Record:
     n_settle = int(round(cfg["model.settle_s"] / dt))
     n_record = int(round(cfg["signal.duration_s"] / dt))
     n_tail = int(round(TAIL_S / dt))
-    raw = run_kernel(model, n_settle + n_record + n_tail)
-    acc = raw[:, -2:].T  # the sensor's accelerations
+    acc = run_kernel(model, n_settle + n_record + n_tail, sensor_only=True).T  # the sensor's accelerations
     fs = cfg["signal.fs_hz"]
     # resample from a little before the record start so the filter's start-up lies in the settle time
     lead = min(n_settle, int(round(TAIL_S / dt)))

@@ -55,3 +55,12 @@ def test_general_kernel_reproduces_the_paper_kernel(overrides):
     paper = simulate.run_paper_kernel(model, 20000)
     gen = simulate.run_general_kernel(model, 20000)
     assert np.max(np.abs(paper - gen[:, :4]) / np.abs(paper).max(axis=0)) < 1e-9
+
+
+@pytest.mark.parametrize("cfg_name", ["cwru_ball", "paper_1750rpm"])
+def test_sensor_only_output_is_the_sensor_columns(cfg_name):
+    model = simulate.prepare(load_config(cfg_name))
+    full = simulate.run_kernel(model, 4000)
+    sensor = simulate.run_kernel(model, 4000, sensor_only=True)
+    assert sensor.shape == (4000, 2)
+    np.testing.assert_array_equal(sensor, full[:, -2:])

@@ -386,7 +386,8 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     ``shaft_angle``, ``shaft_speed``: (2 n_steps + 1,) shaft angle and speed at every half-step.  ``walk``:
     slip offsets (rad) by top-passage index (zeros for no slip; ball j in revolution r uses
     ``walk[n r - j + n]``, clamped).  ``dfx``: (n_defects, N_DEFECT_COLS).  Writes
-    ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt.  Returns (status, steps_done).
+    ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt, or only (sx, sy) when ``out`` has two columns.
+    Returns (status, steps_done).
 
     Two kinds of step share one RK4 (:func:`_rk4`):
 
@@ -450,6 +451,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
          state0[6], state0[7], state0[8], state0[9], state0[10], state0[11])
     runaway2 = p[P_RUNAWAY] * p[P_RUNAWAY]
     sqrt_law = p[P_EXP] == 1.5  # other contact exponents take the full step throughout
+    sensor_only = out.shape[1] == 2
     for i in range(n_steps):
         hs = 2 * i + 1
         if shaft_angle[hs + 1] < clear_until:
@@ -476,16 +478,16 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
                 clear_until = _clear_until(earliest, eps, p, dfx, skip_until, cage_ratio)
             else:
                 clear_until = -math.inf
-        out[i, 0] = s[0]
-        out[i, 1] = s[1]
-        out[i, 2] = a1[0]
-        out[i, 3] = a1[1]
-        if housing:
-            out[i, 4] = a1[4]
-            out[i, 5] = a1[5]
+        if sensor_only:
+            out[i, 0] = a1[4] if housing else a1[0]
+            out[i, 1] = a1[5] if housing else a1[1]
         else:
-            out[i, 4] = a1[0]
-            out[i, 5] = a1[1]
+            out[i, 0] = s[0]
+            out[i, 1] = s[1]
+            out[i, 2] = a1[0]
+            out[i, 3] = a1[1]
+            out[i, 4] = a1[4] if housing else a1[0]
+            out[i, 5] = a1[5] if housing else a1[1]
         s = new
         sina, cosa = sinc, cosc
         x, y, xh, yh, rx, ry, vx, vy = s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7]
