@@ -3,9 +3,10 @@
 1. simulate the training corpus of ``configs/cwru_sim2real.toml`` with the sweep engine (2400 one-second
    records, balanced over normal / outer race / inner race / ball, domain-randomised) into ``--work``
    (default: a temporary folder; a finished corpus there is reused);
-2. train a 3-member WDCNN ensemble on the band envelope order spectra (``envorder`` transform) of
+2. train a 6-member WDCNN ensemble on the band envelope order spectra (``envorder`` transform) of
    augmented synthetic windows (:mod:`generator.ml.sim2real`: shaft and line-frequency modulation, other
-   resonances, sensor direction, intermittent ball contact), no real record involved;
+   resonances and sources, sensor direction, weak faults, a rotating load, intermittent ball contact), no
+   real record involved;
 3. evaluate the model file with :func:`generator.ml.evaluate.evaluate_cwru` (what ``faultgen evaluate``
    runs) on every drive-end record in ``--cwru``: the 12 kHz fault records and the normal baseline
    (48 kHz, resampled to 12 kHz), and print window- and record-level (majority vote) recall per speed
@@ -18,7 +19,10 @@ made by looking at the 1797 rpm records only; 1772 and 1750 rpm are reported unt
 record is at 1797 rpm.
 
     .venv/bin/python benchmarks/sim2real_cwru.py [--cwru DIR] [--work DIR] [--jobs 2] [--seed 0]
-        [--json FILE] [--model FILE] [--quick]
+        [--json FILE] [--model FILE] [--quick] [--tune] [--option KEY=VALUE ...]
+
+``--tune`` is what the tuning runs used: the 1797 rpm records only, no real-to-real reference (it is
+tested on 1750 rpm), last line ``tuning_1797_macro_accuracy=``.
 
 The last two lines are ``sim2real_macro_accuracy=`` (window level, mean of the four class recalls over
 all records) and ``real2real_macro_accuracy=`` (window level, the three classes at 1750 rpm).
@@ -144,7 +148,8 @@ def main(argv=None) -> int:
     p.add_argument("--work", type=Path, help="where the corpus and the model go (kept; a finished corpus "
                    "there is reused). Default: a temporary folder, removed at the end")
     p.add_argument("--jobs", type=int, default=2, help="simulation worker processes")
-    p.add_argument("--threads", type=int, default=2, help="torch threads")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the network is small, and on a "
+                   "shared 2-core machine two spinning threads ran 2x slower than one)")
     p.add_argument("--seed", type=int, default=0, help="training seed (the corpus has its own, in the config)")
     p.add_argument("--json", type=Path, help="write the results (tables, evaluation, timings) here")
     p.add_argument("--model", type=Path, help="also save the sim-trained model file here")

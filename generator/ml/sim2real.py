@@ -17,6 +17,16 @@ epoch), so the classifier learns to ignore them rather than to rely on their abs
 * **electromagnetic interference**: a tone between 2 kHz and fs/2 (CWRU's records carry some near
   harmonics of about 4.2 kHz), amplitude-modulated at harmonics of the line frequency;
 * **shaft harmonics** as additive low-frequency tones;
+* **weak faults**: in a fraction of the fault windows the white background is raised until the fault's
+  RMS is 0.7-5 times the background's (log-uniform).  CWRU's 1797 rpm fault records are 1.4-29 times as
+  loud as its normal record (fault-to-background ratio about 1-29, median 4), the simulated faults are
+  mostly at the strong end (median 8-10), so without this the classifier never sees a barely visible fault;
+* **rotating load** (unbalance, a bent shaft): a load turning with the shaft loads a defective ball most
+  when the ball passes under it, so the ball's impacts are modulated at the ball's speed relative to the
+  shaft, (1 - FTF) x shaft (0.60 orders for the 6205), with harmonics; the CWRU ball records with a
+  signature show these lines (0.60, 1.20, 1.80 orders) beside the cage's 0.40 (what the simulator's
+  stationary load zone gives).  An outer-race defect sees the same load at 1 x shaft (the shaft
+  modulation above); an inner-race defect turns with the load and sees none;
 * **intermittent ball-defect contact**: a ball's spin axis wanders, so a defect on it passes through the
   contact tracks only part of the time (Smith & Randall 2015 on CWRU's ball records).  In a fraction of
   the ball windows the fault response is switched off in random segments (exponential lengths of
@@ -57,7 +67,7 @@ class Sim2RealConfig:
     weight_decay: float = 1e-4
     seed: int = 0
     coord: bool = True  # the order as an extra input channel (see generator.ml.model.WDCNN)
-    members: int = 3  # models trained side by side on the same windows, averaged (an ensemble)
+    members: int = 6  # models trained side by side on the same windows, averaged (an ensemble)
     transform: list = field(default_factory=lambda: [T.BandEnvelopeOrder().spec()])
     mix_directions: bool = True
     am_shaft: float = 0.8  # max depth of the 1x modulation (2x: half, 3x: a quarter), applied with p = 0.8
@@ -69,9 +79,10 @@ class Sim2RealConfig:
     emi: float = 1.0  # max amplitude of an electromagnetic-interference tone (2 kHz-fs/2) modulated at line-frequency harmonics, p = 0.5
     tones: float = 2.0  # max amplitude of 1x, 2x, 3x tones relative to the signal RMS, p = 0.5 each
     ball_gate: float = 0.6  # fraction of ball windows with intermittent defect contact
-    weak: float = 0.0  # fraction of fault windows brought to a weak fault-to-background ratio (white floor added)
+    weak: float = 0.5  # fraction of fault windows brought to a weak fault-to-background ratio (white floor added)
     weak_ratio: tuple = (0.7, 5.0)  # log-uniform range of that ratio (fault RMS / background RMS)
-    rotating_load: float = 0.0  # max depth of the rotating-load modulation of ball windows at (1 - FTF) x shaft, p = 0.7
+    shaft_comb: float = 1.0  # max RMS (relative to the signal) of another source modulated at shaft harmonics 1-12x, p = 0.5
+    rotating_load: float = 0.8  # max depth of the rotating-load modulation of ball windows at (1 - FTF) x shaft, p = 0.7
     classes: list = field(default_factory=lambda: list(CLASSES))
 
 
@@ -218,6 +229,16 @@ def augment(xy: np.ndarray, speed_rpm: np.ndarray, noise_rms: np.ndarray, labels
         which = np.repeat(np.arange(len(r)), count)
         imp[which, rng.integers(0, length, len(which))] = rng.standard_normal(len(which))
         s[r] += depth(r, c.spikes) * rms[r] * _through(imp, _resonance(rng, len(r), length, fs))
+    if c.shaft_comb:
+        # a shaft-driven source (looseness, the coupling, the encoder) ringing another structural mode: noise
+        # through a random resonance, amplitude-modulated at a random set of shaft harmonics 1x-12x
+        r = rows(0.5)
+        env = np.ones((len(r), length))
+        for k in range(1, 13):
+            pick = rng.random((len(r), 1)) < 0.35
+            env += pick * depth(r, 1.0) * cosine(r, fr[r], k)
+        noise = _through(rng.standard_normal((len(r), length)), _resonance(rng, len(r), length, fs, fmin=300.0))
+        s[r] += depth(r, c.shaft_comb) * rms[r] * np.clip(env, 0, None) * noise
     if c.emi:
         r = rows(0.5)
         env = np.ones((len(r), length))
