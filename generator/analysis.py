@@ -61,3 +61,31 @@ def indicators(x: np.ndarray) -> dict[str, float]:
     peak = float(np.max(np.abs(x - x.mean())))
     return {"rms": rms, "peak": peak, "crest_factor": peak / rms if rms else float("nan"),
             "kurtosis": kurtosis(x)}
+
+
+def line_snr(freqs: np.ndarray, amp: np.ndarray, f0: float, tol: float = 0.015,
+             background: float = 0.15) -> float:
+    """Height of a spectral line: the largest amplitude within ``tol`` (relative) of ``f0`` over the
+    median amplitude within ``background`` of it (the line's own neighbourhood left out)."""
+    near = (freqs >= f0 * (1 - tol)) & (freqs <= f0 * (1 + tol))
+    around = (freqs >= f0 * (1 - background)) & (freqs <= f0 * (1 + background)) & ~near
+    return float(amp[near].max() / np.median(amp[around]))
+
+
+def fault_signature(x: np.ndarray, fs: float, shaft_hz: float, fault_hz: dict[str, float],
+                    band: tuple[float, float] = (2000.0, 5500.0),
+                    threshold: float = 4.0) -> tuple[str, dict[str, float]]:
+    """Which fault class's kinematic line stands out in the envelope spectrum of ``x``.
+
+    ``fault_hz`` is :meth:`generator.bearing.Bearing.fault_frequencies` at ``shaft_hz``.  The envelope
+    of ``x`` band-passed to ``band`` (the resonance band) is searched for BPFO (outer race), BPFI (inner
+    race) and 2 x BSF or BSF (ball), each within 1.5 % (speed uncertainty, slip); the class with the
+    highest :func:`line_snr` wins if it exceeds ``threshold``, else ``"normal"``.  Returns (class,
+    {class: line SNR}).
+    """
+    freqs, amp = envelope_spectrum(x, fs, band, pad=1)
+    lines = {"outer_race": (fault_hz["bpfo_hz"],), "inner_race": (fault_hz["bpfi_hz"],),
+             "ball": (2 * fault_hz["bsf_hz"], fault_hz["bsf_hz"])}
+    snr = {cls: max(line_snr(freqs, amp, f) for f in fs_) for cls, fs_ in lines.items()}
+    best = max(snr, key=snr.get)
+    return (best if snr[best] > threshold else "normal"), snr

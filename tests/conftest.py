@@ -28,3 +28,14 @@ def load_config(name: str, *overrides: str) -> dict:
 @pytest.fixture(scope="session")
 def configs_dir() -> Path:
     return CONFIGS_DIR
+
+
+@pytest.fixture(scope="session")
+def cwru_dir() -> Path:
+    """The real records: $FAULTGEN_CWRU_DIR or ../shared/cwru.  Missing is an error, not a skip."""
+    from generator.ml import cwru
+
+    d = cwru.default_dir()
+    if not d.is_dir() or not any(d.glob("*.npz")):
+        raise FileNotFoundError(f"CWRU records not found in {d} (set {cwru.ENV_DIR})")
+    return d

@@ -21,15 +21,6 @@ from generator.ml.cwru_download import METADATA_FILE, parse_records
 FS = 12000.0
 
 
-@pytest.fixture(scope="session")
-def cwru_dir() -> Path:
-    """The real records: $FAULTGEN_CWRU_DIR or ../shared/cwru.  Missing is an error, not a skip."""
-    d = cwru.default_dir()
-    if not d.is_dir() or not any(d.glob("*.npz")):
-        raise FileNotFoundError(f"CWRU records not found in {d} (set {cwru.ENV_DIR})")
-    return d
-
-
 def write_mat(path: Path, number: int, n: int = 24000, channels=("DE", "FE", "BA"), rpm: float | None = 1796.0,
               key_number: int | None = None, seed: int = 0, tone_hz: float | None = None,
               fs: float = FS) -> Path:

@@ -1,0 +1,90 @@
+"""Which real CWRU records carry the kinematic signature of their class: a bound for sim-to-real.
+
+    python benchmarks/cwru_signatures.py [--cwru DIR] [--band 2000 5500] [--snr 4] [--json FILE]
+
+A model trained on simulated bearing physics can only recognise a fault from what the physics puts in
+the signal: impacts at the defect's kinematic frequency.  For every 12 kHz drive-end record (and the
+normal baseline, resampled to 12 kHz) this script computes the envelope spectrum in the resonance band
+(default 2-5.5 kHz, where 78-98 % of the records' energy lies) and, for each fault class, the height of
+its line over the local background (:func:`generator.analysis.fault_signature`):
+
+* outer race: BPFO (3.5848 x shaft), inner race: BPFI (5.4152 x), ball: 2 x BSF (4.7135 x) or BSF
+  (2.3568 x), the SKF 6205-2RS kinematics (CWRU's multiples within 0.1 %) at the nominal speed;
+* height = the largest envelope amplitude within +-1.5 % of the line (speed uncertainty and slip)
+  divided by the median amplitude over +-15 % around it (the "line SNR").
+
+A record's signature is the class with the highest line SNR if that exceeds ``--snr`` (default 4),
+else none.  It is diagnosable when the signature is its own class (for the normal record: none).  The
+last lines give the macro accuracy of a classifier that is right exactly on the diagnosable records
+(``signature_bound_macro_accuracy=``), overall and per speed.  Nothing here trains or tunes anything:
+it reads the records once and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from generator.analysis import fault_signature  # noqa: E402
+from generator.bearing import PRESETS  # noqa: E402
+from generator.ml import cwru  # noqa: E402
+
+CLASSES = ("normal", "outer_race", "inner_race", "ball")
+BEARING = PRESETS["cwru-6205-2rs"]  # standard kinematics: the CWRU multiples within 0.1 %
+
+
+def macro(rows: list[dict]) -> float:
+    recalls = []
+    for cls in CLASSES:
+        sel = [r["diagnosable"] for r in rows if r["class"] == cls]
+        if sel:
+            recalls.append(float(np.mean(sel)))
+    return float(np.mean(recalls))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cwru", default=None, help="CWRU folder (default: $FAULTGEN_CWRU_DIR or ../shared/cwru)")
+    ap.add_argument("--band", type=float, nargs=2, default=(2000.0, 5500.0), metavar=("LO", "HI"))
+    ap.add_argument("--snr", type=float, default=4.0, help="line SNR a signature must exceed")
+    ap.add_argument("--json", default=None, help="write the per-record table here")
+    args = ap.parse_args()
+    directory = Path(args.cwru) if args.cwru else cwru.default_dir()
+    files = [f for f in cwru.find_records(directory) if f.record.fault_end in (None, "DE")]
+    if not files:
+        raise SystemExit(f"error: {directory}: no CWRU drive-end records")
+    fs = 12000.0
+    rows = []
+    print(f"{'record':24s} {'class':10s} {'BPFO':>6s} {'BPFI':>6s} {'ball':>6s}  signature")
+    for f in sorted(files, key=lambda f: (-f.record.speed_rpm, f.path.name)):
+        rec = f.record
+        x = cwru.load(f, "DE", fs)
+        shaft_hz = rec.speed_rpm / 60.0
+        sig, snr = fault_signature(x, fs, shaft_hz, BEARING.fault_frequencies(shaft_hz), tuple(args.band), args.snr)
+        cls = rec.fault_type
+        rows.append(dict(record=f.path.stem, rpm=rec.speed_rpm, **{"class": cls}, signature=sig,
+                         diagnosable=sig == cls, snr=snr))
+        mark = "" if sig == cls else "   <- not its class"
+        print(f"{f.path.stem:24s} {cls:10s} {snr['outer_race']:6.1f} {snr['inner_race']:6.1f} "
+              f"{snr['ball']:6.1f}  {sig}{mark}")
+    print()
+    for cls in CLASSES:
+        sel = [r for r in rows if r["class"] == cls]
+        if sel:
+            print(f"{cls:10s}: {sum(r['diagnosable'] for r in sel)} of {len(sel)} records carry their signature")
+    for rpm in sorted({r["rpm"] for r in rows}, reverse=True):
+        print(f"signature_bound_macro_accuracy_{rpm:.0f}={macro([r for r in rows if r['rpm'] == rpm]):.4f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    print(f"signature_bound_macro_accuracy={macro(rows):.4f}")
+
+
+if __name__ == "__main__":
+    main()

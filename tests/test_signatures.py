@@ -1,0 +1,58 @@
+"""The kinematic fault signature (generator.analysis.fault_signature): simulated records of each class
+carry their own, and so do the real CWRU records that the literature calls clearly diagnosable; the
+bound script (benchmarks/cwru_signatures.py) runs on the real folder."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO_ROOT, load_config
+from generator.analysis import fault_signature, line_snr
+from generator.bearing import PRESETS
+from generator.ml import cwru
+from generator.simulate import simulate
+
+FS = 12000.0
+
+
+def test_line_snr_finds_a_line_in_noise():
+    rng = np.random.default_rng(0)
+    t = np.arange(60000) / FS
+    x = rng.normal(size=t.size)
+    freqs = np.fft.rfftfreq(t.size, 1 / FS)
+    with_line = np.abs(np.fft.rfft(x + 0.5 * np.sin(2 * np.pi * 107.0 * t)))
+    without = np.abs(np.fft.rfft(x))
+    assert line_snr(freqs, with_line, 107.0) > 20
+    assert line_snr(freqs, without, 107.0) < 4
+
+
+@pytest.mark.parametrize("name, expected", [("cwru_outer_race", "outer_race"), ("cwru_inner_race", "inner_race"),
+                                            ("cwru_ball", "ball"), ("cwru_normal", "normal")])
+def test_simulated_records_carry_their_class_signature(name, expected):
+    cfg = load_config(name, "signal.duration_s=1.0")
+    rec = simulate(cfg)
+    shaft_hz = cfg["operating.speed_rpm"] / 60
+    freqs = PRESETS[cfg["bearing.preset"]].fault_frequencies(shaft_hz)
+    got, snr = fault_signature(rec.signal[1].astype(float), rec.fs_hz, shaft_hz, freqs)
+    assert got == expected, snr
+
+
+@pytest.mark.parametrize("stem, expected", [("1797_OR@6_21_DE12", "outer_race"), ("1797_IR_7_DE12", "inner_race"),
+                                            ("1797_B_28_DE12", "ball"), ("1797_Normal", "normal")])
+def test_clear_cwru_records_carry_their_class_signature(stem, expected, cwru_dir):
+    f = next(f for f in cwru.find_records(cwru_dir) if f.path.stem == stem)
+    x = cwru.load(f, "DE", FS)
+    shaft_hz = f.record.speed_rpm / 60
+    got, snr = fault_signature(x, FS, shaft_hz, PRESETS["cwru-6205-2rs"].fault_frequencies(shaft_hz))
+    assert got == expected, snr
+
+
+def test_signature_bound_script_runs_on_the_cwru_folder(cwru_dir):
+    out = subprocess.run([sys.executable, str(REPO_ROOT / "benchmarks" / "cwru_signatures.py"), "--cwru",
+                          str(cwru_dir)], capture_output=True, text=True, check=True).stdout
+    last = out.strip().splitlines()[-1]
+    assert last.startswith("signature_bound_macro_accuracy=")
+    assert 0.0 <= float(last.split("=")[1]) <= 1.0
+    assert "1797_OR@6_21_DE12" in out
