@@ -51,12 +51,14 @@ def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def parse_override(text: str) -> tuple[str, Any]:
-    """``SECTION.KEY=VALUE`` -> (key, value); VALUE is read as a TOML value, else as a bare string."""
+def parse_override(text: str, extra_keys: Iterable[str] = ()) -> tuple[str, Any]:
+    """``SECTION.KEY=VALUE`` -> (key, value); VALUE is read as a TOML value, else as a bare string.
+    The key must be a registry key or one of ``extra_keys``."""
     if "=" not in text:
         raise ConfigError(f"--set {text!r}: expected SECTION.KEY=VALUE")
     key, raw = (s.strip() for s in text.split("=", 1))
-    lookup(key)
+    if key not in extra_keys:
+        lookup(key)
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:

@@ -35,11 +35,11 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 import numpy as np
 
-from .config import read_toml
+from .config import parse_override, read_toml
 from .errors import ConfigError
 from .params import BY_KEY, SECTIONS, Param, lookup
 
@@ -395,10 +395,34 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
                      description if isinstance(description, str) else "")
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read a sweep TOML file; errors are one line starting with the file name."""
+OVERRIDABLE_TOP = ("name", "seed", "repeats", "records", "shard_size", "on_invalid")
+
+
+def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """``--set KEY=VALUE`` on a parsed sweep config: a top-level key (seed, name, records, ...) replaces
+    its value, a registry key sets (or replaces) that key in ``[static]``.  A key that [sweep] varies
+    cannot be fixed this way (parse_spec says so)."""
+    doc = dict(doc)
+    static = {k: dict(v) if isinstance(v, Mapping) else v for k, v in doc.get("static", {}).items()}
+    for text in overrides:
+        key, value = parse_override(text, extra_keys=OVERRIDABLE_TOP)
+        if key in OVERRIDABLE_TOP:
+            doc[key] = value
+            continue
+        section, name = key.split(".", 1)
+        table = static.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"--set {key}: static.{section} is not a table in the config")
+        table[name] = value
+    doc["static"] = static
+    return doc
+
+
+def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
+    """Read a sweep TOML file, with ``--set`` overrides (:func:`apply_overrides`); errors are one line
+    starting with the file name."""
     path = Path(path)
-    doc = read_toml(path)
+    doc = apply_overrides(read_toml(path), overrides)
     try:
         return dataclasses.replace(parse_spec(doc, default_name=path.stem), source=str(path))
     except ConfigError as exc:

@@ -336,6 +336,37 @@ def test_top_level_typos_and_bad_options(tmp_path, capsys):
     assert capsys.readouterr().err == "faultgen: error: --scheduler needs --backend dask\n"
 
 
+def test_set_fixes_static_keys_and_replaces_top_level_keys():
+    smoke = ROOT / "configs/smoke.toml"
+    spec = sweep.load_spec(smoke, ["signal.duration_s=0.05", "operating.radial_load_n=300", "seed=7",
+                                   "name=smoke_b", "model.slip_percent=1.5"])
+    base = sweep.load_spec(smoke)
+    assert (spec.seed, spec.name) == (7, "smoke_b") and (base.seed, base.name) == (0, "smoke")
+    assert spec.static["signal.duration_s"] == 0.05 and spec.static["operating.radial_load_n"] == 300
+    assert spec.static["model.slip_percent"] == 1.5 and spec.static["bearing.preset"] == "cwru-6205-2rs"
+    assert sweep.plan(spec).length == 600 and sweep.plan(spec).n_records == sweep.plan(base).n_records
+    assert sweep.config_sha256(spec) != sweep.config_sha256(base)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("operating.sped_rpm=5", "unknown key (did you mean 'operating.speed_rpm'?)"),
+    ("operating.speed_rpm=1000", "static.operating.speed_rpm: operating.speed_rpm is also swept"),
+    ("signal.fs_hz", "--set 'signal.fs_hz': expected SECTION.KEY=VALUE"),
+    ("model.slip_percent=50", "model.slip_percent"),
+])
+def test_set_errors_are_one_line_with_exit_2(override, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert faultgen("sweep", ROOT / "configs/smoke.toml", "--set", override, "--out", out, "--quiet") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("faultgen: error: ") and message in err, err
+    assert not out.exists()
+
+
+def test_dry_run_with_set(capsys):
+    assert faultgen("sweep", ROOT / "configs/smoke.toml", "--set", "signal.duration_s=0.2", "--dry-run") == 0
+    assert "2400 samples at 12000 Hz" in capsys.readouterr().out
+
+
 # --- sweep-config semantics (planning only: nothing is simulated) ---------------------------------
 
 def plan_of(text: str, top: str = "") -> sweep.Plan:

@@ -1,4 +1,4 @@
-"""``faultgen sweep CONFIG [--out DIR] [--jobs N] [--backend loky|dask] [--scheduler ADDRESS] ...``."""
+"""``faultgen sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--jobs N] [--backend loky|dask] [--scheduler ADDRESS] ...``."""
 
 from __future__ import annotations
 
@@ -10,6 +10,9 @@ HELP = "simulate a corpus of HDF5 shards from a sweep config (parallel, determin
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", help="sweep TOML config ([static] and [sweep] tables; see configs/smoke.toml)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="fix a registry key in [static] (e.g. signal.duration_s=2) or replace a top-level key "
+                        "(seed, name, records, repeats, shard_size, on_invalid); repeatable")
     p.add_argument("--out", metavar="DIR", help="corpus folder (default: datasets/<name>/, name from the config)")
     p.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="worker processes (default 1: serial, in this process; -1: one per core)")
@@ -44,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     backend = args.backend or ("dask" if args.scheduler else DEFAULT_BACKEND)
     if args.scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
-    spec = load_spec(args.config).with_shard_size(args.shard_size)
+    spec = load_spec(args.config, args.overrides).with_shard_size(args.shard_size)
     out = Path(args.out) if args.out else Path("datasets") / spec.name
     if args.dry_run:
         from ..sweep import plan
