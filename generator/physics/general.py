@@ -86,7 +86,7 @@ def _wrap(a):
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
-def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p, dfx, h, skip_until):
+def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p, dfx, eta_cs, h, skip_until):
     """Excitation at one time level ``lv``: H of every ball into ``h[lv]``; returns the impact force.
 
     Defect window: each pit's progress variable (the cage angle for an outer-race pit, shaft minus cage
@@ -156,11 +156,10 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
             climbing = theta > half if kind != INNER else theta < half
             if climbing and dfx[d, D_FIMP] != 0.0:
                 fs = dfx[d, D_FIMP] * speed_factor
-                eta = dfx[d, D_ETA] if kind != INNER else -dfx[d, D_ETA]
                 sj = sin_c * rot_cos[lv, j] + cos_c * rot_sin[lv, j]
                 cj = cos_c * rot_cos[lv, j] - sin_c * rot_sin[lv, j]
-                ce = math.cos(eta)
-                se = math.sin(eta)
+                ce = eta_cs[d, 0]  # cos, sin of eta (of -eta for an inner-race pit)
+                se = eta_cs[d, 1] if kind != INNER else -eta_cs[d, 1]
                 fsx += fs * (sj * ce + cj * se)
                 fsy += fs * (cj * ce - sj * se)
         skip_until[d] = progress + gap * (1.0 - _WINDOW_MARGIN) - _WINDOW_MARGIN if gap > 0.0 else progress
@@ -300,7 +299,7 @@ def _cage_trig(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle):
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch, rev, next_switch,
-             eps, walk, prev, lv, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest):
+             eps, walk, prev, lv, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest):
     """Ball geometry at half-step ``hs``: the cage's sin/cos (:func:`_cage_trig`), the balls' offsets
     ``rot_*`` copied from level ``prev`` and updated for balls that passed the top, and the excitation;
     returns (sin, cos, fsx, fsy, dirty, earliest).  Each level keeps its own offsets, so every RK4 stage
@@ -332,8 +331,8 @@ def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega
             if next_switch[j] < earliest:
                 earliest = next_switch[j]
     ratio = shaft_speed[hs] / omega0
-    fsx, fsy = _level(sin_c, cos_c, cage, shaft_angle[hs], ratio * ratio, rot_sin, rot_cos, lv, eps, p, dfx, h,
-                      skip_until)
+    fsx, fsy = _level(sin_c, cos_c, cage, shaft_angle[hs], ratio * ratio, rot_sin, rot_cos, lv, eps, p, dfx,
+                      eta_cs, h, skip_until)
     return sin_c, cos_c, fsx, fsy, dirty, earliest
 
 
@@ -362,17 +361,18 @@ def _clear_until(earliest, eps, p, dfx, skip_until, cage_ratio):
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-               rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest, housing, dt):
+               rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest, housing,
+               dt):
     """A step with every level's geometry and excitation (a ball may be inside a pit, offsets may
     change); compiled apart from the loop (inlined, its second RK4 copy made the compiler's code for the
     clear step slower).  Returns (state, accelerations at t, sin, cos, fsx, fsy at t + dt, dirty,
     earliest)."""
     sinb, cosb, fsxb, fsyb, dirty, earliest = _advance(
         sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-        rev, next_switch, eps, walk, la, lb, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest)
+        rev, next_switch, eps, walk, la, lb, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest)
     sinc, cosc, fsxc, fsyc, dirty, earliest = _advance(
         sinb, cosb, cage_ratio * shaft_angle[hs + 1], hs + 1, cage_ratio, shaft_angle, shaft_speed, omega0, n,
-        pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest)
+        pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest)
     new, a1 = _rk4(_deriv_full, s, (sina, cosa, rot_cos[la], rot_sin[la], h[la], fsxa, fsya),
                    (sinb, cosb, rot_cos[lb], rot_sin[lb], h[lb], fsxb, fsyb),
                    (sinc, cosc, rot_cos[lc], rot_sin[lc], h[lc], fsxc, fsyc), p, housing, dt)
@@ -396,8 +396,9 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     * the clear step is taken while the shaft angle at t + dt stays below :func:`_clear_until`: no ball
       can be inside a pit and none passes the top (its slip offset cannot change) during the step, so
       H = 0 and no impact force at every level, all levels have the same offsets, and the contact forces
-      come from :func:`_deriv_clear` with per-ball constants (Hertz exponent 1.5 only).  For configs/cwru_ball.toml (ball defect,
-      1 % slip) about 95 % of the steps are clear.
+      come from :func:`_deriv_clear` with per-ball constants (Hertz exponent 1.5 only).  For
+      configs/cwru_ball.toml (ball defect, 1 % slip) 95 % of the steps are clear (measured: 4760 full
+      steps in 1e5), and a full step costs about 2.2 clear ones.
 
     The three time levels (t, t + dt/2, t + dt) of the full step live in rows of 2-D arrays whose roles
     rotate, so the loop allocates nothing.
@@ -445,7 +446,11 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     clear_until = -math.inf  # steps are clear while the shaft angle at t + dt stays below this
     sina = math.sin(cage0)
     cosa = math.cos(cage0)
-    fsxa, fsya = _level(sina, cosa, cage0, shaft_angle[0], 1.0, rot_sin, rot_cos, la, eps, p, dfx, h,
+    eta_cs = np.empty((dfx.shape[0], 2))  # cos, sin of each impact angle, once
+    for d in range(dfx.shape[0]):
+        eta_cs[d, 0] = math.cos(dfx[d, D_ETA])
+        eta_cs[d, 1] = math.sin(dfx[d, D_ETA])
+    fsxa, fsya = _level(sina, cosa, cage0, shaft_angle[0], 1.0, rot_sin, rot_cos, la, eps, p, dfx, eta_cs, h,
                         skip_until)
     s = (state0[0], state0[1], state0[2], state0[3], state0[4], state0[5],
          state0[6], state0[7], state0[8], state0[9], state0[10], state0[11])
@@ -466,7 +471,8 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
         else:
             new, a1, sinc, cosc, fsxa, fsya, dirty, earliest = _full_step(
                 s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-                rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, h, skip_until, dirty, earliest, housing, dt)
+                rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest, housing,
+                dt)
             la, lc = lc, la  # level c becomes level a of the next step (rows swap roles, no copy)
             if dirty == 0 and sqrt_law:  # every level has the same offsets again: the clear step's constants
                 mu = p[P_MU]
