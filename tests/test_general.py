@@ -1,11 +1,15 @@
 """The general kernel against the slow reference (tests/naive_general.py) on every new term, and
 against the paper's fast kernel where both apply."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 import naive_general
-from conftest import load_config
+from conftest import CONFIGS_DIR, REPO_ROOT, load_config
 from generator import simulate
 
 CASES = {
@@ -64,3 +68,30 @@ def test_sensor_only_output_is_the_sensor_columns(cfg_name):
     sensor = simulate.run_kernel(model, 4000, sensor_only=True)
     assert sensor.shape == (4000, 2)
     np.testing.assert_array_equal(sensor, full[:, -2:])
+
+
+GENERAL_UNJITTED = """
+import sys
+import numpy as np
+from generator import config, simulate
+from generator.physics import general
+assert not hasattr(general.integrate_general, "py_func"), "numba JIT is still active"
+cfg = config.load(sys.argv[1], sys.argv[4:])
+np.save(sys.argv[2], simulate.run_general_kernel(simulate.prepare(cfg), int(sys.argv[3])))
+"""
+
+
+def test_general_kernel_python_source_matches_jitted(tmp_path):
+    """NUMBA_DISABLE_JIT=1 runs general.py as plain Python (so coverage sees it); it must agree, over a
+    run that crosses the ball's pit and several slip offset changes (clear and full steps)."""
+    overrides, n = ("model.slip_percent=5",), 1500
+    out = tmp_path / "unjitted.npy"
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    subprocess.run([sys.executable, "-c", GENERAL_UNJITTED, str(CONFIGS_DIR / "cwru_ball.toml"), str(out), str(n),
+                    *overrides], env=env, check=True, cwd=REPO_ROOT, timeout=300)
+    model = simulate.prepare(load_config("cwru_ball", *overrides))
+    jitted = simulate.run_general_kernel(model, n)
+    unjitted = np.load(out)
+    walk = simulate.slip_walk(model, 1e3)
+    assert any(h > 0 for i in range(0, n, 5) for _, h, _, _ in naive_general.excitation(i * model.dt, model, walk))
+    assert np.max(np.abs(unjitted - jitted) / np.abs(jitted).max(axis=0)) < 1e-9
