@@ -16,7 +16,6 @@ from generator.ml import sim2real as S
 from generator.ml.model import Ensemble, arch_for, build_model, ensemble_arch
 from generator.ml.train import load_checkpoint
 
-from test_cwru import cwru_dir  # noqa: F401  (the real-records fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
 FS = 12000.0
@@ -95,7 +94,7 @@ def _benchmark():
     return mod
 
 
-def test_benchmark_pipeline_on_a_tiny_corpus(tmp_path, cwru_dir, capsys):  # noqa: F811
+def test_benchmark_pipeline_on_a_tiny_corpus(tmp_path, cwru_dir, capsys):  # cwru_dir: tests/conftest.py
     bench = _benchmark()
     out_json, model = tmp_path / "res.json", tmp_path / "sim2real.pt"
     assert bench.main(["--quick", "--cwru", str(cwru_dir), "--work", str(tmp_path / "work"), "--jobs", "1",

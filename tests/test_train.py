@@ -15,7 +15,7 @@ from generator.ml import CLASSES, toy
 from generator.ml.evaluate import metrics
 from generator.ml.train import TrainConfig, load_checkpoint, train_on_corpora
 
-from test_cwru import cwru_dir, write_mat  # noqa: F401  (the real-records fixture)
+from test_cwru import write_mat  # the real-records fixture cwru_dir is in tests/conftest.py
 
 JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record"}
 
@@ -37,7 +37,7 @@ def model(shard, tmp_path_factory) -> Path:
 
 
 @pytest.fixture()
-def cwru_subset(tmp_path, cwru_dir) -> Path:  # noqa: F811
+def cwru_subset(tmp_path, cwru_dir) -> Path:
     """Two real records (the 48 kHz normal baseline, one 12 kHz inner-race record) and a .mat fixture."""
     d = tmp_path / "cwru"
     d.mkdir()
