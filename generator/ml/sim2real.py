@@ -14,6 +14,10 @@ epoch), so the classifier learns to ignore them rather than to rely on their abs
 * **once-per-revolution impacts** (looseness, rub) through a random resonance;
 * **coloured background**: Gaussian noise through a random resonance (other structural modes, the
   motor), and **random aperiodic impacts**;
+* **a shaft-driven source** (looseness, the coupling, the encoder) ringing another structural mode:
+  noise through a random resonance, amplitude-modulated at a random set of shaft harmonics 1x-12x.  The
+  CWRU records carry such combs (normal: 1x, 3x, 4x; others 3x-8x, 11x), mostly in the 0.5-1.5 kHz band,
+  which the 1x-3x modulation above does not cover;
 * **electromagnetic interference**: a tone between 2 kHz and fs/2 (CWRU's records carry some near
   harmonics of about 4.2 kHz), amplitude-modulated at harmonics of the line frequency;
 * **shaft harmonics** as additive low-frequency tones;
