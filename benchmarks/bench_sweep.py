@@ -1,6 +1,6 @@
 """Sweep throughput: the same corpus of one-second 12 kHz records with --jobs 1 and --jobs 2, in one run.
 
-    .venv/bin/python benchmarks/bench_sweep.py [--records 200] [--shard-size 20] [--no-loky] [--keep DIR]
+    .venv/bin/python benchmarks/bench_sweep.py [--records 400] [--shard-size 50] [--no-loky] [--keep DIR]
 
 ``--jobs 2`` runs on the default backend (``fork`` on Linux) and, for comparison, on ``loky``.
 
@@ -93,8 +93,10 @@ def run(cfg: Path, out: Path, jobs: int, backend: str) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--records", type=int, default=200, help="records (rounded up to a multiple of 16)")
-    ap.add_argument("--shard-size", type=int, default=20)
+    ap.add_argument("--records", type=int, default=400, help="records (rounded up to a multiple of 16)")
+    ap.add_argument("--shard-size", type=int, default=50,
+                    help="records per shard (default 50, within the 32-100 of the shipped configs; writing a "
+                         "shard's ~55 params datasets costs ~20 ms, so small shards raise the write overhead)")
     ap.add_argument("--no-loky", dest="loky", action="store_false",
                     help="skip the extra --jobs 2 run on the loky backend")
     ap.add_argument("--keep", metavar="DIR", help="keep the corpora under DIR (default: a temporary folder)")
