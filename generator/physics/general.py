@@ -167,7 +167,7 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
-def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, p, housing):
+def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, qf, housing):
     """Accelerations (ax, ay, axh, ayh, arx, ary) of one state (velocities are the state's own) at a
     time ``level`` = (sin, cos of the cage angle, every ball's cos o_j, sin o_j and H_j, impact force x, y).
 
@@ -176,11 +176,8 @@ def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, p, hous
     accumulated in the cage frame and turned back once: no per-ball sin/cos at any stage.
     """
     sin_c, cos_c, rot_cos, rot_sin, h, fsx, fsy = level
+    k_hertz, exponent, clearance, damping, inv_m, fx, fy, kh, ch, kr, cr, inv_mh, inv_mr, mu = qf
     rel_x, rel_y, rel_vx, rel_vy = x - xh, y - yh, vx - vxh, vy - vyh
-    k_hertz = p[P_K]
-    exponent = p[P_EXP]
-    clearance = p[P_CLEAR]
-    mu = p[P_MU]
     u = rel_x * sin_c + rel_y * cos_c
     w = rel_x * cos_c - rel_y * sin_c
     acc_c = 0.0  # sum q_j cos(o_j)
@@ -201,18 +198,17 @@ def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, p, hous
     qc = cos_c * acc_c - sin_c * acc_s
     sum_x = fsx + qs + mu * qc
     sum_y = fsy + qc - mu * qs
-    damp_x = p[P_DAMPING] * rel_vx
-    damp_y = p[P_DAMPING] * rel_vy
-    inv_m = p[P_INV_M]
-    ax = (p[P_FX] - damp_x - sum_x) * inv_m
-    ay = (p[P_FY] - damp_y - sum_y) * inv_m
+    damp_x = damping * rel_vx
+    damp_y = damping * rel_vy
+    ax = (fx - damp_x - sum_x) * inv_m
+    ay = (fy - damp_y - sum_y) * inv_m
     if not housing:
         return ax, ay, 0.0, 0.0, 0.0, 0.0
-    fr_x = p[P_KR] * (xh - rx) + p[P_CR] * (vxh - vrx)
-    fr_y = p[P_KR] * (yh - ry) + p[P_CR] * (vyh - vry)
-    axh = (sum_x + damp_x - p[P_KH] * xh - p[P_CH] * vxh - fr_x) * p[P_INV_MH]
-    ayh = (sum_y + damp_y - p[P_KH] * yh - p[P_CH] * vyh - fr_y) * p[P_INV_MH]
-    return ax, ay, axh, ayh, fr_x * p[P_INV_MR], fr_y * p[P_INV_MR]
+    fr_x = kr * (xh - rx) + cr * (vxh - vrx)
+    fr_y = kr * (yh - ry) + cr * (vyh - vry)
+    axh = (sum_x + damp_x - kh * xh - ch * vxh - fr_x) * inv_mh
+    ayh = (sum_y + damp_y - kh * yh - ch * vyh - fr_y) * inv_mh
+    return ax, ay, axh, ayh, fr_x * inv_mr, fr_y * inv_mr
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
@@ -375,7 +371,9 @@ def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angl
         pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest)
     new, a1 = _rk4(_deriv_full, s, (sina, cosa, rot_cos[la], rot_sin[la], h[la], fsxa, fsya),
                    (sinb, cosb, rot_cos[lb], rot_sin[lb], h[lb], fsxb, fsyb),
-                   (sinc, cosc, rot_cos[lc], rot_sin[lc], h[lc], fsxc, fsyc), p, housing, dt)
+                   (sinc, cosc, rot_cos[lc], rot_sin[lc], h[lc], fsxc, fsyc),
+                   (p[P_K], p[P_EXP], p[P_CLEAR], p[P_DAMPING], p[P_INV_M], p[P_FX], p[P_FY], p[P_KH], p[P_CH],
+                    p[P_KR], p[P_CR], p[P_INV_MH], p[P_INV_MR], p[P_MU]), housing, dt)
     return new, a1, sinc, cosc, fsxc, fsyc, dirty, earliest
 
 
