@@ -22,20 +22,21 @@ def run(args: argparse.Namespace) -> int:
     cfg = config.load(args.config, args.overrides)
     record = simulate(cfg)
     save(args.out, [record], config.to_json(cfg), config.sha256(cfg))
+    from ..params import parse_fault_type
+
+    p = record.params
+    kinds = parse_fault_type(cfg["fault.type"]) or ("outer_race",)  # a healthy record: BPFO for reference
+    names = {"outer_race": ("BPFO", p["bpfo_hz"]), "inner_race": ("BPFI", p["bpfi_hz"]),
+             "ball": ("2xBSF", 2 * p["bsf_hz"])}
+    lines = dict(names[k] for k in kinds)
     if args.plot:
-        from ..params import parse_fault_type
         from ..plots import record_figure, save_figure
 
         ch = record.channels.index("y")
-        p = record.params
-        kinds = parse_fault_type(cfg["fault.type"]) or ("outer_race",)
-        names = {"outer_race": ("BPFO", p["bpfo_hz"]), "inner_race": ("BPFI", p["bpfi_hz"]),
-                 "ball": ("2xBSF", 2 * p["bsf_hz"])}
-        lines = dict(names[k] for k in kinds)
         title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
                  f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
                  f"kinematics={cfg['model.kinematics']}")
         save_figure(record_figure(record.signal[ch], record.fs_hz, "y", lines, title), args.plot)
     print(f"wrote {args.out}: {record.signal.shape[0]} channels x {record.signal.shape[1]} samples at "
-          f"{record.fs_hz:g} Hz (BPFO {record.params['bpfo_hz']:.2f} Hz)")
+          f"{record.fs_hz:g} Hz ({', '.join(f'{k} {f:.2f} Hz' for k, f in lines.items())})")
     return 0
