@@ -4,7 +4,9 @@ Both signals are brought to the same rate (the simulated record's) and to m/s^2 
 taken to be in g, as is common; CWRU does not state the unit).  The comparison reports the condition
 indicators (RMS, peak, crest factor, kurtosis), where the spectral energy lies (the fraction between
 2 and 4 kHz and the spectrum's peak frequency), and the envelope spectrum's strongest line next to the
-kinematic fault frequencies of each record's bearing and speed.
+kinematic fault frequencies of each record's bearing and speed, and which fault class's line stands
+out (:func:`generator.analysis.fault_signature`, with the height of each class's line over its
+background).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal as sps
 
-from .analysis import envelope_spectrum, indicators, strongest_peak
+from .analysis import envelope_spectrum, fault_signature, indicators, strongest_peak
 from .bearing import PRESETS
 from .errors import ConfigError
 
@@ -43,6 +45,10 @@ def describe(x: np.ndarray, fs: float, lines: dict[str, float]) -> dict:
     peak_hz, _ = strongest_peak(f, a, 5, 600)
     out["envelope_peak_hz"] = peak_hz
     out["lines_hz"] = lines
+    if lines:
+        fault_hz = {"bpfo_hz": lines["BPFO"], "bpfi_hz": lines["BPFI"], "bsf_hz": lines["2xBSF"] / 2}
+        out["signature"], out["line_snr"] = fault_signature(x, fs, lines["shaft"], fault_hz,
+                                                            band=(2000.0, min(5500.0, 0.45 * fs)))
     return out
 
 
@@ -100,4 +106,8 @@ def format_report(rep: dict) -> str:
     for name in ("BPFO", "BPFI", "2xBSF", "FTF", "shaft"):
         s, r = sim["lines_hz"].get(name), real["lines_hz"].get(name)
         out.append(f"{name + ' (Hz)':22s}{'' if s is None else f'{s:.2f}':>14s}{f'{r:.2f}':>14s}")
+    for cls, label in (("outer_race", "BPFO"), ("inner_race", "BPFI"), ("ball", "2xBSF|BSF")):
+        s, r = sim.get("line_snr", {}).get(cls), real["line_snr"][cls]
+        out.append(f"{label + ' line/bg':22s}{'' if s is None else f'{s:.1f}':>14s}{f'{r:.1f}':>14s}")
+    out.append(f"{'signature':22s}{sim.get('signature', ''):>14s}{real['signature']:>14s}")
     return "\n".join(out)
