@@ -178,6 +178,20 @@ class ShardTask:
 
 
 _WORKER_READY = False
+_PROGRESS: Any = None
+"""Told of every finished record (simulated or failed) by :func:`run_shard`: a callable in the serial
+twin, a shared ``multiprocessing.Value`` counter in forked workers (inherited at fork), else None."""
+
+
+def _record_done() -> None:
+    progress = _PROGRESS
+    if progress is None:
+        return
+    if callable(progress):
+        progress()
+        return
+    with progress.get_lock():
+        progress.value += 1
 
 
 def init_worker() -> float:
@@ -217,11 +231,13 @@ def run_shard(task: ShardTask) -> dict[str, Any]:
             rec = simulate(cfg)
         except Exception as exc:  # a record never vanishes silently: it is reported with its reason
             failed.append({"record_index": index, "reason": _reason(exc)})
+            _record_done()
             if task.on_error == "fail":
                 break
             continue
         rec.params["record_index"] = index
         records.append(rec)
+        _record_done()
     out = {"index": task.index, "record_start": task.start, "record_stop": task.stop, "failed": failed,
            "records": len(records), "sim_s": time.perf_counter() - t0, "startup_s": startup_s,
            "write_s": 0.0, "published": False, "file": None, "bytes": 0, "sha256": None}
@@ -245,9 +261,16 @@ Mapper = Callable[[Iterable[ShardTask]], Iterator[dict]]
 
 
 @contextmanager
-def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = None) -> Iterator[Mapper]:
+def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = None,
+            tick: Callable[[], None] | None = None) -> Iterator[Mapper]:
     """Start the workers (and their warm-up) on entry; yields ``map(tasks)``, which yields
-    :func:`run_shard`'s results as tasks complete, with only a few tasks in flight (bounded memory)."""
+    :func:`run_shard`'s results as tasks complete, with only a few tasks in flight (bounded memory).
+
+    Progress by record: ``map.progress()`` is the number of records finished so far (None where the
+    backend cannot tell: loky, dask), and ``tick()`` is called as it grows (serial: after every record;
+    fork: at least every 0.25 s while shards run), so that a progress bar need not wait for whole shards.
+    """
+    global _PROGRESS
     if backend == "dask":
         with dask_client(jobs, scheduler) as client:
             from joblib import Parallel, delayed, parallel_config
@@ -261,13 +284,29 @@ def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = N
                     parallel = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
                     yield from parallel(delayed(run_shard)(t) for t in tasks)
 
+            map_dask.progress = lambda: None
             yield map_dask
         return
     if jobs == 1:
-        yield lambda tasks: (run_shard(t) for t in tasks)
+        done = [0]
+
+        def on_record():
+            done[0] += 1
+            if tick is not None:
+                tick()
+
+        def map_serial(tasks):
+            return (run_shard(t) for t in tasks)
+
+        map_serial.progress = lambda: done[0]
+        previous, _PROGRESS = _PROGRESS, on_record
+        try:
+            yield map_serial
+        finally:
+            _PROGRESS = previous
         return
     if backend == "fork":
-        with _fork_pool(jobs) as map_fork:
+        with _fork_pool(jobs, tick) as map_fork:
             yield map_fork
         return
     from joblib import Parallel, delayed, parallel_config
@@ -280,11 +319,12 @@ def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = N
             map_loky.warmup_s = sum(warm)
             yield from parallel(delayed(run_shard)(t) for t in tasks)
 
+        map_loky.progress = lambda: None
         yield map_loky
 
 
 @contextmanager
-def _fork_pool(jobs: int) -> Iterator[Mapper]:
+def _fork_pool(jobs: int, tick: Callable[[], None] | None = None) -> Iterator[Mapper]:
     """``jobs`` forked worker processes (POSIX) with at most ``2 jobs`` tasks in flight, results unordered.
 
     The kernel is loaded here first and the workers are forked at once, before this process starts any
@@ -292,9 +332,13 @@ def _fork_pool(jobs: int) -> Iterator[Mapper]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+    global _PROGRESS
     warmup_s = init_worker()
+    ctx = multiprocessing.get_context("fork")
+    counter = ctx.Value("q", 0)  # records finished by the workers: shared memory, inherited at fork
+    previous, _PROGRESS = _PROGRESS, counter
     # Ctrl-C reaches the driver, which stops dispatching; the workers finish their shard and exit
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=signal.signal,
+    pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=signal.signal,
                                initargs=(signal.SIGINT, signal.SIG_IGN))
     try:
         ready = [pool.submit(init_worker) for _ in range(jobs)]  # forks every worker now
@@ -304,16 +348,20 @@ def _fork_pool(jobs: int) -> Iterator[Mapper]:
             pending = iter(tasks)
             in_flight = {pool.submit(run_shard, t) for t in itertools.islice(pending, 2 * jobs)}
             while in_flight:
-                done, in_flight = wait(in_flight, return_when=FIRST_COMPLETED)
+                done, in_flight = wait(in_flight, timeout=0.25, return_when=FIRST_COMPLETED)
+                if tick is not None:
+                    tick()
                 for future in done:
                     task = next(pending, None)
                     if task is not None:
                         in_flight.add(pool.submit(run_shard, task))
                     yield future.result()
 
+        map_fork.progress = lambda: counter.value
         yield map_fork
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        _PROGRESS = previous
 
 
 @contextmanager
@@ -403,6 +451,15 @@ def _check_dir(out: Path, sha: str, overwrite: bool) -> dict | None:
     return None
 
 
+def _refresh(live: dict[str, Any], records_done: int | None) -> None:
+    """Move the bar to the records finished so far: those of completed shards, or the workers' count of
+    finished records where the backend keeps one (it runs ahead of whole shards)."""
+    bar = live["bar"]
+    target = live["base"] + max(live["shards"], records_done or 0)
+    if target > bar.n:
+        bar.update(target - bar.n)
+
+
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: str = DEFAULT_BACKEND,
               scheduler: str | None = None, overwrite: bool = False, on_error: str = "fail",
               progress: bool = True, manifest_interval_s: float = 1.0) -> SweepResult:
@@ -428,7 +485,13 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     with _dir_lock(out):
         old = _check_dir(out, sha, overwrite)
         finished = bool(old and old.get("complete"))  # nothing to simulate: start no worker
-        with workers(1 if finished else jobs, "loky" if finished else backend, scheduler) as map_tasks:
+        live: dict[str, Any] = {}  # the progress bar and counts, once they exist (see _refresh)
+
+        def tick():
+            if "bar" in live:
+                _refresh(live, map_tasks.progress())
+
+        with workers(1 if finished else jobs, "loky" if finished else backend, scheduler, tick) as map_tasks:
             for path in manifest.temp_files(out) + ([] if old else manifest.our_files(out)):
                 path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
             if old is None:
@@ -447,6 +510,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
             bar = tqdm(total=pl.n_records, initial=pl.n_records - sum(pl.shard_range(i)[1] - pl.shard_range(i)[0]
                                                                        for i in pending),
                        unit="rec", desc=spec.name, disable=not progress, dynamic_ncols=True, file=sys.stderr)
+            live.update(bar=bar, base=bar.n, shards=0)
             last_write = time.monotonic()
             try:
                 for res in map_tasks(tasks) if pending else ():
@@ -454,7 +518,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
                     result.write_s += res["write_s"]
                     result.startup_s += res["startup_s"]
                     book.add(res)
-                    bar.update(res["record_stop"] - res["record_start"])
+                    live["shards"] += res["record_stop"] - res["record_start"]
+                    _refresh(live, map_tasks.progress())
                     if book.failed:
                         bar.set_postfix(failed=len(book.failed), refresh=False)
                     if not res["published"]:

@@ -460,3 +460,30 @@ def test_a_shard_whose_records_all_fail_is_listed_as_empty(tiny_cfg, monkeypatch
     capsys.readouterr()
     assert faultgen("inspect", out, "--verify") == 0
     assert "failed records: 3" in capsys.readouterr().out
+
+
+# --- progress by record ----------------------------------------------------------------------------
+
+def _tasks(tiny_cfg, out_dir):
+    spec = sweep.load_spec(tiny_cfg)
+    pl = sweep.plan(spec)
+    return [sweep.ShardTask(str(out_dir), i, *pl.shard_range(i),
+                            tuple(pl.record_config(r) for r in range(*pl.shard_range(i))),
+                            sweep.config_json(spec), sweep.config_sha256(spec), "fail") for i in range(pl.n_shards)]
+
+
+@pytest.mark.parametrize("jobs, backend", [(1, "fork"), (2, "fork")])
+def test_workers_count_every_finished_record(jobs, backend, tiny_cfg, tmp_path):
+    ticks = []
+    with sweep.workers(jobs, backend, tick=lambda: ticks.append(1)) as map_tasks:
+        results = list(map_tasks(_tasks(tiny_cfg, tmp_path)))
+        assert map_tasks.progress() == N_TINY == sum(r["records"] for r in results)
+    if jobs == 1:
+        assert len(ticks) == N_TINY  # the serial twin ticks after every record
+    assert sweep._PROGRESS is None  # restored on exit
+
+
+def test_the_progress_bar_counts_records(tiny_cfg, tmp_path, capsys):
+    assert faultgen("sweep", tiny_cfg, "--out", tmp_path / "c", "--jobs", "2") == 0
+    err = capsys.readouterr().err
+    assert f"{N_TINY}/{N_TINY}" in err
