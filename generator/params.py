@@ -158,6 +158,11 @@ PARAMS: tuple[Param, ...] = (
        "@3 = 90, @12 = 180); inner-race defect's angle at t = 0", column="defect_position_deg",
        low=-360, high=360),
     _p("fault", "ball_index", "int", 0, "", "which ball carries a ball defect", low=0, high=63),
+    _p("fault", "ball_wander", "float", 0.0, "", "spin-axis wander of a defective ball: at its m-th contact "
+       "passage the contact track runs ball_wander sin(theta_m) pit radii beside the pit's centre, theta_m "
+       "a seeded random walk (0.25 rad per passage); the pit's chord along the track shortens, and the "
+       "defect misses the track where the offset exceeds its radius (0: fixed spin axis, the defect on "
+       "the track every time)", low=0, high=20),
     # model
     _p("model", "deformation", "bool", True, "", "include the contact-deformation terms delta_o (Eqs. 4-8, 18)"),
     _p("model", "kinematics", "str", "paper", "", "cage speed: 'paper' = Eq. 20 with R_o = D_o/2, "

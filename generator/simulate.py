@@ -24,7 +24,8 @@ RK4_STEP_LIMIT = 2.0  # omega_n dt must stay below this (RK4's stability limit i
 CHANNELS = ("x", "y")
 TAIL_S = 0.01  # simulated beyond the record so the resampling filter has no end effect
 RESONATOR_MASS_KG = 1.0  # Sawalhi & Randall's unit-mass sensor resonator
-SLIP_STREAM, NOISE_STREAM, BACKGROUND_STREAM = 1, 2, 3  # spawn keys of a record's random streams
+SLIP_STREAM, NOISE_STREAM, BACKGROUND_STREAM, WANDER_STREAM = 1, 2, 3, 4  # spawn keys of a record's random streams
+WANDER_STEP_RAD = 0.25  # the spin-axis wander's random-walk step per contact passage (fault.ball_wander)
 
 DERIVED_UNITS = {
     "shaft_hz": "Hz", "ftf_hz": "Hz", "bpfo_hz": "Hz", "bpfi_hz": "Hz", "bsf_hz": "Hz",
@@ -300,6 +301,28 @@ def slip_walk(model: Model, last_shaft_angle: float) -> np.ndarray:
     return np.cumsum(rng.normal(0.0, model.slip_sigma, n_walk))
 
 
+def ball_track(model: Model, last_shaft_angle: float) -> np.ndarray:
+    """The chord scale of a ball defect at each of its contact passages (``fault.ball_wander``).
+
+    Passage m (m = 2 (r + 1) + c: revolution r of the ball's spin past the pit's leading edge, c = 0 at
+    the outer race, 1 at the inner race) finds the contact track u_m = A sin(theta_m) pit radii beside
+    the pit's centre, theta_m a seeded random walk (theta_0 uniform, steps N(0, WANDER_STEP_RAD^2)), so
+    the chord along the track is s_m = sqrt(1 - u_m^2) of the diameter (0 where |u_m| >= 1: no contact).
+    Returns (n_passages, 2): the shortened pit's half-angle asin(s_m sin(half)) and s_m; no rows without
+    a ball defect or with ``fault.ball_wander = 0`` (the kernel then skips the lookup)."""
+    amplitude = model.cfg["fault.ball_wander"]
+    balls = [row for row in model.defects if row["kind"] == general.BALL]
+    if amplitude == 0 or not balls:
+        return np.zeros((0, 2))
+    spin_end = model.p[general.P_SPIN_RATIO] * model.p[general.P_CAGE_RATIO] * last_shaft_angle
+    n = 2 * (int(math.ceil(spin_end / (2 * math.pi))) + 4)
+    rng = np.random.default_rng(np.random.SeedSequence(model.cfg["seed"], spawn_key=(WANDER_STREAM,)))
+    theta = rng.uniform(0.0, 2 * math.pi) + np.cumsum(rng.normal(0.0, WANDER_STEP_RAD, n))
+    u = amplitude * np.sin(theta)
+    scale = np.sqrt(np.clip(1.0 - u * u, 0.0, None))
+    return np.column_stack([np.arcsin(scale * math.sin(balls[0]["half"])), scale])
+
+
 def run_general_kernel(model: Model, n_steps: int, sensor_only: bool = False) -> np.ndarray:
     """The general kernel; (n_steps, 6): x, y, ax, ay of the inner ring, sx, sy of the sensor, or only
     (sx, sy) with ``sensor_only`` (a third of the memory at the integration rate)."""
@@ -307,7 +330,8 @@ def run_general_kernel(model: Model, n_steps: int, sensor_only: bool = False) ->
     out = np.empty((n_steps, 2 if sensor_only else 6))
     status, done = general.integrate_general(model.state0_general, n_steps, model.dt, model.p, model.dfx,
                                              angles, speeds, model.bearing.n_balls,
-                                             slip_walk(model, angles[-1]), model.housing, out)
+                                             slip_walk(model, angles[-1]), ball_track(model, angles[-1]),
+                                             model.housing, out)
     if status != STATUS_OK:
         _raise_unstable(model, status, done)
     return out

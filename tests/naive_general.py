@@ -17,6 +17,10 @@ angle evaluated directly from its definition at every call, the speed profile in
     H = defect_profile(...) (generator.physics.excitation), summed over defects
     F_s = F_imp (omega(t)/omega_0)^2 while the ball climbs out, along phi_j + eta (inner: phi_j - eta)
 
+    spin-axis wander (track, one scale s per contact passage m = 2 (floor(angle_total / 2 pi) + 1) + c,
+    c = 0 outer race, 1 inner race): the ball pit's half-angle asin(s sin(half)) about the same centre,
+    F_imp times s
+
     inner ring:  m a = F - C_b v_rel - sum_j [N_j (s + mu c), N_j (c - mu s)] - F_s
     housing:     m_h a_h = sum_j [...] + C_b v_rel - k_h x_h - c_h v_h - k_r (x_h - r) - c_r (v_h - v_r)
     resonator:   m_r a_r = k_r (x_h - r) + c_r (v_h - v_r)
@@ -67,7 +71,7 @@ def ball_state(t, model, walk):
     return balls, theta_s, w
 
 
-def excitation(t, model, walk):
+def excitation(t, model, walk, track=()):
     """[(H_j, Fs_x_j, Fs_y_j)] at t."""
     balls, theta_s, w = ball_state(t, model, walk)
     w0 = TWO_PI * model.cfg["operating.speed_rpm"] / 60
@@ -83,27 +87,34 @@ def excitation(t, model, walk):
                 angle = (phi - theta_s - d["lead"]) % TWO_PI
             else:
                 angle = (psi - d["lead"]) % TWO_PI
-            h_d = defect_profile(angle, d["half"], d["body_r"], model.ball_radius, d["race_r"], d["sigma"],
+            half, scale = d["half"], 1.0
+            if d["kind"] == G.BALL and len(track):
+                m = 2 * (math.floor((psi - d["lead"]) / TWO_PI) + 1) + (0 if d["sigma"] > 0 else 1)
+                scale = track[min(max(m, 0), len(track) - 1)][1]
+                if scale < 1.0:
+                    half = math.asin(scale * math.sin(d["half"]))
+                    angle -= d["half"] - half
+            h_d = defect_profile(angle, half, d["body_r"], model.ball_radius, d["race_r"], d["sigma"],
                                  d["delta"], d["depth"])
             h += h_d
-            inside = 0.0 <= angle <= 2 * d["half"]
-            climbing = inside and (angle > d["half"] if d["kind"] != G.INNER else angle < d["half"])
-            if climbing and d["fimp"]:
+            inside = 0.0 <= angle <= 2 * half
+            climbing = inside and (angle > half if d["kind"] != G.INNER else angle < half)
+            if climbing and d["fimp"] and scale > 0:
                 eta = d["eta"] if d["kind"] != G.INNER else -d["eta"]
-                f = d["fimp"] * (w / w0) ** 2
+                f = d["fimp"] * scale * (w / w0) ** 2
                 fsx += f * math.sin(phi + eta)
                 fsy += f * math.cos(phi + eta)
         out.append((phi, h, fsx, fsy))
     return out
 
 
-def derivative(t, st, model, walk):
+def derivative(t, st, model, walk, track=()):
     p = model.p
     x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry = st
     if not model.housing:
         xh = yh = rx = ry = vxh = vyh = vrx = vry = 0.0
     fx_c = fy_c = 0.0
-    for phi, h, fsx, fsy in excitation(t, model, walk):
+    for phi, h, fsx, fsy in excitation(t, model, walk, track):
         s, c = math.sin(phi), math.cos(phi)
         delta = (x - xh) * s + (y - yh) * c - model.clearance - h
         q = model.k_hertz * delta**model.exponent if delta > 0 else 0.0
@@ -121,17 +132,17 @@ def derivative(t, st, model, walk):
     return np.array([vx, vy, vxh, vyh, vrx, vry, ax, ay, axh, ayh, frx / p[G.P_MR], fry / p[G.P_MR]])
 
 
-def rk4(model, n_steps, walk):
+def rk4(model, n_steps, walk, track=()):
     """(n_steps, 6): x, y, ax, ay, sx, sy at the start of every step, as run_general_kernel."""
     dt = model.dt
     st = np.array(model.state0_general, dtype=float)
     out = np.empty((n_steps, 6))
     for i in range(n_steps):
         t = i * dt
-        k1 = derivative(t, st, model, walk)
+        k1 = derivative(t, st, model, walk, track)
         out[i] = (st[0], st[1], k1[6], k1[7], *(k1[10:12] if model.housing else k1[6:8]))
-        k2 = derivative(t + dt / 2, st + dt / 2 * k1, model, walk)
-        k3 = derivative(t + dt / 2, st + dt / 2 * k2, model, walk)
-        k4 = derivative(t + dt, st + dt * k3, model, walk)
+        k2 = derivative(t + dt / 2, st + dt / 2 * k1, model, walk, track)
+        k3 = derivative(t + dt / 2, st + dt / 2 * k2, model, walk, track)
+        k4 = derivative(t + dt, st + dt * k3, model, walk, track)
         st = st + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return out

@@ -159,6 +159,7 @@ BAD = [
     (["transfer.resonance_hz=60000"], "transfer.resonance_hz = 60000 Hz is above the Nyquist frequency"),
     (["fault.ball_index=9", "fault.type=ball"], "fault.ball_index = 9 is not a ball of a 9-ball bearing"),
     (["operating.speed_profile=ramp"], "operating.speed_end_rpm: required"),
+    (["fault.ball_wander=-1"], "fault.ball_wander = -1.0 is out of range"),
 ]
 
 
@@ -192,3 +193,42 @@ def test_background_mixing_and_its_errors(tmp_path):
         with pytest.raises(ConfigError) as err:
             run("outer_race", f"signal.background_file=\"{path}\"", duration=0.5)
         assert str(err.value).startswith("signal.background_file: ") and message in str(err.value)
+
+
+# --- spin-axis wander of a ball defect -------------------------------------------------------------
+
+def test_ball_wander_track_follows_its_definition():
+    from generator import simulate as sim
+
+    cfg = config.load(ROOT / "configs" / "cwru_ball.toml", ["fault.ball_wander=2"])
+    model = sim.prepare(cfg)
+    track = sim.ball_track(model, 2 * np.pi * 30 * 2000)  # about 280,000 contact passages
+    scale = track[:, 1]
+    # u = 2 sin(theta) with theta mixing over the circle: contact (|u| < 1) a third of the time
+    assert np.mean(scale > 0) == pytest.approx(1 / 3, abs=0.02)
+    assert np.all((scale >= 0) & (scale <= 1))
+    hit = scale > 0
+    np.testing.assert_allclose(np.sin(track[hit, 0]), scale[hit] * np.sin(model.defects[0]["half"]), rtol=1e-12)
+    again = sim.ball_track(sim.prepare(cfg), 2 * np.pi * 30 * 2000)
+    other = sim.ball_track(sim.prepare(config.load(ROOT / "configs" / "cwru_ball.toml", ["fault.ball_wander=2", "seed=1"])),
+                           2 * np.pi * 30 * 2000)
+    assert np.array_equal(track, again) and not np.array_equal(track, other)
+    for overrides in (["fault.ball_wander=0"], ["fault.ball_wander=2", "fault.type=inner_race"]):
+        assert sim.ball_track(sim.prepare(config.load(ROOT / "configs" / "cwru_ball.toml", overrides)), 1e3).shape == (0, 2)
+
+
+def test_ball_wander_breaks_the_periodic_ball_line():
+    """With the track missing the pit two passages in three, the 2xBSF line is no longer periodic
+    enough to stand out (as in most of CWRU's ball records), while the record still carries impacts."""
+    from generator.analysis import fault_signature
+    from generator.bearing import PRESETS
+
+    fr = 1797 / 60
+    lines = PRESETS["cwru-6205-2rs"].fault_frequencies(fr)
+    fixed = simulate(config.load(ROOT / "configs" / "cwru_ball.toml", ["signal.duration_s=1"]))
+    wander = simulate(config.load(ROOT / "configs" / "cwru_ball.toml", ["signal.duration_s=1", "fault.ball_wander=2"]))
+    sig_fixed, snr_fixed = fault_signature(fixed.signal[1].astype(float), 12000.0, fr, lines)
+    sig_wander, snr_wander = fault_signature(wander.signal[1].astype(float), 12000.0, fr, lines)
+    assert sig_fixed == "ball" and snr_fixed["ball"] > 10
+    assert sig_wander != "ball" and snr_wander["ball"] < snr_fixed["ball"] / 3
+    assert kurtosis(wander.signal[1]) > kurtosis(fixed.signal[1])  # fewer, isolated impacts

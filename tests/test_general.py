@@ -32,12 +32,27 @@ def test_general_kernel_matches_the_slow_reference(name):
     n = 2500
     fast = simulate.run_general_kernel(model, n)
     walk = simulate.slip_walk(model, 1e3)
-    slow = naive_general.rk4(model, n, walk)
+    track = simulate.ball_track(model, 1e3)
+    slow = naive_general.rk4(model, n, walk, track)
     # the run must exercise the defects: some ball sees H > 0 within it
-    touched = any(h > 0 for i in range(0, n, 5) for _, h, _, _ in naive_general.excitation(i * model.dt, model, walk))
+    touched = any(h > 0 for i in range(0, n, 5)
+                  for _, h, _, _ in naive_general.excitation(i * model.dt, model, walk, track))
     assert touched
     scale = np.abs(slow).max(axis=0)
     assert np.max(np.abs(fast - slow) / scale) < 1e-6
+
+
+def test_ball_wander_against_the_slow_reference():
+    """Spin-axis wander: passages with a shortened pit and passages that miss it, kernel == reference."""
+    model = simulate.prepare(load_config("cwru_ball", "fault.ball_wander=1.2", "seed=0"))
+    n = 7000  # ten contact passages
+    walk, track = simulate.slip_walk(model, 1e3), simulate.ball_track(model, 1e3)
+    spin = model.p[simulate.general.P_SPIN_RATIO] * model.p[simulate.general.P_CAGE_RATIO] * 2 * np.pi * 1797 / 60
+    passages = track[: 2 * (int(spin * n * model.dt / (2 * np.pi)) + 2), 1]
+    assert np.any(passages == 0) and np.any((passages > 0) & (passages < 1))  # both cases occur in the run
+    fast = simulate.run_general_kernel(model, n)
+    slow = naive_general.rk4(model, n, walk, track)
+    assert np.max(np.abs(fast - slow) / np.abs(slow).max(axis=0)) < 1e-6
 
 
 def test_slip_offsets_are_used():

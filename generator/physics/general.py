@@ -52,6 +52,7 @@ N_DEFECT_COLS = 11
 _FAST = {"contract"}  # fused multiply-adds allowed, nothing else (see integrate_general)
 _RESYNC = 1024
 _INV6, _INV12, _INV20, _INV30 = 1.0 / 6.0, 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0  # no division in the loop
+_INV_TWO_PI = 1.0 / (2.0 * math.pi)
 _WINDOW_MARGIN = 1e-9  # relative and absolute (rad) safety margin of the defect-window skip
 
 
@@ -86,7 +87,24 @@ def _wrap(a):
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
-def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p, dfx, eta_cs, h, skip_until):
+def _wander(theta, half, past_lead, sigma, aux, first):
+    """A ball pit under spin-axis wander (see :func:`_level`): (angle past the shortened pit's leading
+    edge, its half-angle, the impact-force scale; 0 outside the shortened pit).  No libm call here: a
+    call in this loop made the compiler's code for the whole full step 50 % slower."""
+    # contact passage m = 2 (r + 1) + c: spin revolution r past the leading edge, c = 0 at the outer
+    # race (sigma = +1), 1 at the inner race
+    m = 2 * (int(math.floor(past_lead * _INV_TWO_PI)) + 1) + (0 if sigma > 0.0 else 1)
+    m = first + min(max(m, 0), aux.shape[0] - first - 1)  # the track's rows follow the defects' in aux
+    scale = aux[m, 1]
+    if scale >= 1.0:
+        return theta, half, 1.0
+    hh = aux[m, 0]
+    th = theta - (half - hh)
+    return th, hh, (scale if 0.0 <= th <= 2.0 * hh else 0.0)
+
+
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p, dfx, aux, h, skip_until):
     """Excitation at one time level ``lv``: H of every ball into ``h[lv]``; returns the impact force.
 
     Defect window: each pit's progress variable (the cage angle for an outer-race pit, shaft minus cage
@@ -95,6 +113,13 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
     enter before the progress has grown by the smallest remaining gap, so ``skip_until[d]`` records
     that point (less a margin) and the balls are not visited until then.  Slip offsets change the
     gaps, so :func:`_advance` resets ``skip_until`` whenever an offset changes.
+
+    ``aux``: per defect, cos and sin of its impact angle; then the rows of the ball track (spin-axis
+    wander, see :func:`generator.simulate.ball_track`; none: a fixed spin axis): at its m-th contact
+    passage the pit's chord along the track is ``track[m, 1]`` of its diameter, so the pit seen by the
+    race is centred where it was, with the half-angle ``track[m, 0]`` = asin(track[m, 1] sin(half)), and
+    the impact force scales with track[m, 1]; 0 means the defect misses the track.  The window skip
+    keeps the full pit (the shortened one lies inside it).
     """
     n = h.shape[1]
     pitch = 2.0 * math.pi / n
@@ -148,18 +173,22 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
                     gap = remaining
                 continue
             gap = 0.0
-            hj = profile(theta, half, dfx[d, D_BODY_R], ball_r, dfx[d, D_RACE_R], dfx[d, D_SIGMA],
+            th, hh, scale = theta, half, 1.0
+            if kind == BALL and aux.shape[0] > dfx.shape[0]:
+                th, hh, scale = _wander(theta, half, p[P_SPIN_RATIO] * (cage + eps[j]) - dfx[d, D_LEAD],
+                                        dfx[d, D_SIGMA], aux, dfx.shape[0])
+            hj = profile(th, hh, dfx[d, D_BODY_R], ball_r, dfx[d, D_RACE_R], dfx[d, D_SIGMA],
                          dfx[d, D_DELTA], dfx[d, D_DEPTH])
             h[lv, j] += hj
             # the ball climbs out against the far edge in its direction of travel relative to the pit:
             # increasing theta for outer-race and ball pits, decreasing for an inner-race pit
-            climbing = theta > half if kind != INNER else theta < half
+            climbing = th > hh if kind != INNER else th < hh
             if climbing and dfx[d, D_FIMP] != 0.0:
-                fs = dfx[d, D_FIMP] * speed_factor
+                fs = dfx[d, D_FIMP] * speed_factor * scale
                 sj = sin_c * rot_cos[lv, j] + cos_c * rot_sin[lv, j]
                 cj = cos_c * rot_cos[lv, j] - sin_c * rot_sin[lv, j]
-                ce = eta_cs[d, 0]  # cos, sin of eta (of -eta for an inner-race pit)
-                se = eta_cs[d, 1] if kind != INNER else -eta_cs[d, 1]
+                ce = aux[d, 0]  # cos, sin of eta (of -eta for an inner-race pit)
+                se = aux[d, 1] if kind != INNER else -aux[d, 1]
                 fsx += fs * (sj * ce + cj * se)
                 fsy += fs * (cj * ce - sj * se)
         skip_until[d] = progress + gap * (1.0 - _WINDOW_MARGIN) - _WINDOW_MARGIN if gap > 0.0 else progress
@@ -295,7 +324,7 @@ def _cage_trig(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle):
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch, rev, next_switch,
-             eps, walk, prev, lv, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest):
+             eps, walk, prev, lv, rot_sin, rot_cos, p, dfx, aux, h, skip_until, dirty, earliest):
     """Ball geometry at half-step ``hs``: the cage's sin/cos (:func:`_cage_trig`), the balls' offsets
     ``rot_*`` copied from level ``prev`` and updated for balls that passed the top, and the excitation;
     returns (sin, cos, fsx, fsy, dirty, earliest).  Each level keeps its own offsets, so every RK4 stage
@@ -328,7 +357,7 @@ def _advance(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle, shaft_speed, omega
                 earliest = next_switch[j]
     ratio = shaft_speed[hs] / omega0
     fsx, fsy = _level(sin_c, cos_c, cage, shaft_angle[hs], ratio * ratio, rot_sin, rot_cos, lv, eps, p, dfx,
-                      eta_cs, h, skip_until)
+                      aux, h, skip_until)
     return sin_c, cos_c, fsx, fsy, dirty, earliest
 
 
@@ -357,7 +386,7 @@ def _clear_until(earliest, eps, p, dfx, skip_until, cage_ratio):
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-               rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest, housing,
+               rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, aux, h, skip_until, dirty, earliest, housing,
                dt):
     """A step with every level's geometry and excitation (a ball may be inside a pit, offsets may
     change); compiled apart from the loop (inlined, its second RK4 copy made the compiler's code for the
@@ -365,10 +394,10 @@ def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angl
     earliest)."""
     sinb, cosb, fsxb, fsyb, dirty, earliest = _advance(
         sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-        rev, next_switch, eps, walk, la, lb, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest)
+        rev, next_switch, eps, walk, la, lb, rot_sin, rot_cos, p, dfx, aux, h, skip_until, dirty, earliest)
     sinc, cosc, fsxc, fsyc, dirty, earliest = _advance(
         sinb, cosb, cage_ratio * shaft_angle[hs + 1], hs + 1, cage_ratio, shaft_angle, shaft_speed, omega0, n,
-        pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest)
+        pitch, rev, next_switch, eps, walk, lb, lc, rot_sin, rot_cos, p, dfx, aux, h, skip_until, dirty, earliest)
     new, a1 = _rk4(_deriv_full, s, (sina, cosa, rot_cos[la], rot_sin[la], h[la], fsxa, fsya),
                    (sinb, cosb, rot_cos[lb], rot_sin[lb], h[lb], fsxb, fsyb),
                    (sinc, cosc, rot_cos[lc], rot_sin[lc], h[lc], fsxc, fsyc),
@@ -378,12 +407,13 @@ def _full_step(s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angl
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, walk, housing, out):
+def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, walk, track, housing, out):
     """RK4 from ``state0`` (12,) for ``n_steps`` steps of a bearing with ``n`` balls.
 
     ``shaft_angle``, ``shaft_speed``: (2 n_steps + 1,) shaft angle and speed at every half-step.  ``walk``:
     slip offsets (rad) by top-passage index (zeros for no slip; ball j in revolution r uses
-    ``walk[n r - j + n]``, clamped).  ``dfx``: (n_defects, N_DEFECT_COLS).  Writes
+    ``walk[n r - j + n]``, clamped).  ``track``: (n_passages, 2) a ball defect's shortened half-angle and
+    chord scale per contact passage (see :func:`_level`; no rows: a fixed spin axis).  ``dfx``: (n_defects, N_DEFECT_COLS).  Writes
     ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt, or only (sx, sy) when ``out`` has two columns.
     Returns (status, steps_done).
 
@@ -444,11 +474,15 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     clear_until = -math.inf  # steps are clear while the shaft angle at t + dt stays below this
     sina = math.sin(cage0)
     cosa = math.cos(cage0)
-    eta_cs = np.empty((dfx.shape[0], 2))  # cos, sin of each impact angle, once
-    for d in range(dfx.shape[0]):
-        eta_cs[d, 0] = math.cos(dfx[d, D_ETA])
-        eta_cs[d, 1] = math.sin(dfx[d, D_ETA])
-    fsxa, fsya = _level(sina, cosa, cage0, shaft_angle[0], 1.0, rot_sin, rot_cos, la, eps, p, dfx, eta_cs, h,
+    # per defect: cos, sin of its impact angle, once; then the ball track's rows (one array: a further
+    # argument to the separately compiled full step made it 50 % slower)
+    nd = dfx.shape[0]
+    aux = np.empty((nd + track.shape[0], 2))
+    for d in range(nd):
+        aux[d, 0] = math.cos(dfx[d, D_ETA])
+        aux[d, 1] = math.sin(dfx[d, D_ETA])
+    aux[nd:] = track
+    fsxa, fsya = _level(sina, cosa, cage0, shaft_angle[0], 1.0, rot_sin, rot_cos, la, eps, p, dfx, aux, h,
                         skip_until)
     s = (state0[0], state0[1], state0[2], state0[3], state0[4], state0[5],
          state0[6], state0[7], state0[8], state0[9], state0[10], state0[11])
@@ -469,7 +503,7 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
         else:
             new, a1, sinc, cosc, fsxa, fsya, dirty, earliest = _full_step(
                 s, hs, sina, cosa, fsxa, fsya, la, lb, lc, cage_ratio, shaft_angle, shaft_speed, omega0, n, pitch,
-                rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, eta_cs, h, skip_until, dirty, earliest, housing,
+                rev, next_switch, eps, walk, rot_sin, rot_cos, p, dfx, aux, h, skip_until, dirty, earliest, housing,
                 dt)
             la, lc = lc, la  # level c becomes level a of the next step (rows swap roles, no copy)
             if dirty == 0 and sqrt_law:  # every level has the same offsets again: the clear step's constants
