@@ -196,6 +196,24 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
+def _tail(sum_x, sum_y, rel_vx, rel_vy, xh, yh, rx, ry, vxh, vyh, vrx, vry, damping, inv_m, fx, fy, kh, ch, kr, cr,
+          inv_mh, inv_mr, housing):
+    """(ax, ay, axh, ayh, arx, ary) from the bearing's force sums on the inner ring: the load, C_b on the
+    relative velocity and, with a housing, its support and the sensor resonator."""
+    damp_x = damping * rel_vx
+    damp_y = damping * rel_vy
+    ax = (fx - damp_x - sum_x) * inv_m
+    ay = (fy - damp_y - sum_y) * inv_m
+    if not housing:
+        return ax, ay, 0.0, 0.0, 0.0, 0.0
+    fr_x = kr * (xh - rx) + cr * (vxh - vrx)
+    fr_y = kr * (yh - ry) + cr * (vyh - vry)
+    axh = (sum_x + damp_x - kh * xh - ch * vxh - fr_x) * inv_mh
+    ayh = (sum_y + damp_y - kh * yh - ch * vyh - fr_y) * inv_mh
+    return ax, ay, axh, ayh, fr_x * inv_mr, fr_y * inv_mr
+
+
+@njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, qf, housing):
     """Accelerations (ax, ay, axh, ayh, arx, ary) of one state (velocities are the state's own) at a
     time ``level`` = (sin, cos of the cage angle, every ball's cos o_j, sin o_j and H_j, impact force x, y).
@@ -225,19 +243,8 @@ def _deriv_full(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, qf, hou
     # sum q sin(phi) = sin_c A + cos_c B, sum q cos(phi) = cos_c A - sin_c B
     qs = sin_c * acc_c + cos_c * acc_s
     qc = cos_c * acc_c - sin_c * acc_s
-    sum_x = fsx + qs + mu * qc
-    sum_y = fsy + qc - mu * qs
-    damp_x = damping * rel_vx
-    damp_y = damping * rel_vy
-    ax = (fx - damp_x - sum_x) * inv_m
-    ay = (fy - damp_y - sum_y) * inv_m
-    if not housing:
-        return ax, ay, 0.0, 0.0, 0.0, 0.0
-    fr_x = kr * (xh - rx) + cr * (vxh - vrx)
-    fr_y = kr * (yh - ry) + cr * (vyh - vry)
-    axh = (sum_x + damp_x - kh * xh - ch * vxh - fr_x) * inv_mh
-    ayh = (sum_y + damp_y - kh * yh - ch * vyh - fr_y) * inv_mh
-    return ax, ay, axh, ayh, fr_x * inv_mr, fr_y * inv_mr
+    return _tail(fsx + qs + mu * qc, fsy + qc - mu * qs, rel_vx, rel_vy, xh, yh, rx, ry, vxh, vyh, vrx, vry,
+                 damping, inv_m, fx, fy, kh, ch, kr, cr, inv_mh, inv_mr, housing)
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
@@ -262,19 +269,8 @@ def _deriv_clear(x, y, xh, yh, rx, ry, vx, vy, vxh, vyh, vrx, vry, level, q, hou
             t = d * math.sqrt(d)
             sp += t * kp1[j]
             sq += t * kp2[j]
-    sum_x = sin_c * sp + cos_c * sq
-    sum_y = cos_c * sp - sin_c * sq
-    damp_x = damping * rel_vx
-    damp_y = damping * rel_vy
-    ax = (fx - damp_x - sum_x) * inv_m
-    ay = (fy - damp_y - sum_y) * inv_m
-    if not housing:
-        return ax, ay, 0.0, 0.0, 0.0, 0.0
-    fr_x = kr * (xh - rx) + cr * (vxh - vrx)
-    fr_y = kr * (yh - ry) + cr * (vyh - vry)
-    axh = (sum_x + damp_x - kh * xh - ch * vxh - fr_x) * inv_mh
-    ayh = (sum_y + damp_y - kh * yh - ch * vyh - fr_y) * inv_mh
-    return ax, ay, axh, ayh, fr_x * inv_mr, fr_y * inv_mr
+    return _tail(sin_c * sp + cos_c * sq, cos_c * sp - sin_c * sq, rel_vx, rel_vy, xh, yh, rx, ry, vxh, vyh, vrx,
+                 vry, damping, inv_m, fx, fy, kh, ch, kr, cr, inv_mh, inv_mr, housing)
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
