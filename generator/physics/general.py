@@ -89,8 +89,8 @@ def _wrap(a):
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
 def _wander(theta, half, past_lead, sigma, aux, first):
     """A ball pit under spin-axis wander (see :func:`_level`): (angle past the shortened pit's leading
-    edge, its half-angle, the impact-force scale; 0 outside the shortened pit).  No libm call here: a
-    call in this loop made the compiler's code for the whole full step 50 % slower."""
+    edge, its half-angle, the impact-force scale; 0 outside the shortened pit).  The shortened
+    half-angles come precomputed in ``aux`` (one asin per passage in simulate.ball_track, not per level)."""
     # contact passage m = 2 (r + 1) + c: spin revolution r past the leading edge, c = 0 at the outer
     # race (sigma = +1), 1 at the inner race
     m = 2 * (int(math.floor(past_lead * _INV_TWO_PI)) + 1) + (0 if sigma > 0.0 else 1)
@@ -154,7 +154,7 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
                 base = _wrap(cage - shaft - dfx[d, D_LEAD])
         for j in range(first, last):
             if kind == BALL:
-                theta = _wrap(p[P_SPIN_RATIO] * (cage + eps[j]) - dfx[d, D_LEAD])
+                theta = _wrap(progress - dfx[d, D_LEAD])  # j is the defect's ball: progress is its spin
             else:
                 # base in [0, 2 pi) and j pitch + eps[j] in (-pi, 2 pi + pi): two conditional steps
                 # wrap it (no fmod in the per-ball loop)
@@ -175,8 +175,7 @@ def _level(sin_c, cos_c, cage, shaft, speed_factor, rot_sin, rot_cos, lv, eps, p
             gap = 0.0
             th, hh, scale = theta, half, 1.0
             if kind == BALL and aux.shape[0] > dfx.shape[0]:
-                th, hh, scale = _wander(theta, half, p[P_SPIN_RATIO] * (cage + eps[j]) - dfx[d, D_LEAD],
-                                        dfx[d, D_SIGMA], aux, dfx.shape[0])
+                th, hh, scale = _wander(theta, half, progress - dfx[d, D_LEAD], dfx[d, D_SIGMA], aux, dfx.shape[0])
             hj = profile(th, hh, dfx[d, D_BODY_R], ball_r, dfx[d, D_RACE_R], dfx[d, D_SIGMA],
                          dfx[d, D_DELTA], dfx[d, D_DEPTH])
             h[lv, j] += hj
@@ -409,7 +408,8 @@ def integrate_general(state0, n_steps, dt, p, dfx, shaft_angle, shaft_speed, n, 
     ``shaft_angle``, ``shaft_speed``: (2 n_steps + 1,) shaft angle and speed at every half-step.  ``walk``:
     slip offsets (rad) by top-passage index (zeros for no slip; ball j in revolution r uses
     ``walk[n r - j + n]``, clamped).  ``track``: (n_passages, 2) a ball defect's shortened half-angle and
-    chord scale per contact passage (see :func:`_level`; no rows: a fixed spin axis).  ``dfx``: (n_defects, N_DEFECT_COLS).  Writes
+    chord scale per contact passage (see :func:`_level`; no rows: a fixed spin axis).  ``dfx``:
+    (n_defects, N_DEFECT_COLS).  Writes
     ``out[i] = (x, y, ax, ay, sx, sy)`` at t_i = i dt, or only (sx, sy) when ``out`` has two columns.
     Returns (status, steps_done).
 
