@@ -336,10 +336,10 @@ def _fork_pool(jobs: int, tick: Callable[[], None] | None = None) -> Iterator[Ma
     warmup_s = init_worker()
     ctx = multiprocessing.get_context("fork")
     counter = ctx.Value("q", 0)  # records finished by the workers: shared memory, inherited at fork
-    previous, _PROGRESS = _PROGRESS, counter
     # Ctrl-C reaches the driver, which stops dispatching; the workers finish their shard and exit
     pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=signal.signal,
                                initargs=(signal.SIGINT, signal.SIG_IGN))
+    previous, _PROGRESS = _PROGRESS, counter  # before the first submit forks a worker
     try:
         ready = [pool.submit(init_worker) for _ in range(jobs)]  # forks every worker now
 
