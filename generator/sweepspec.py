@@ -395,7 +395,7 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
                      description if isinstance(description, str) else "")
 
 
-OVERRIDABLE_TOP = ("name", "seed", "repeats", "records", "shard_size", "on_invalid")
+OVERRIDABLE_TOP = tuple(k for k in TOP_KEYS if k not in ("description", "static", "sweep"))  # --set KEY=V
 
 
 def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
