@@ -56,6 +56,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..bearing import PRESETS
 from . import CLASSES
 from .dataset import WindowDataset, open_sources
 from . import transforms as T
@@ -128,7 +129,7 @@ def gate_ball(s: np.ndarray, labels: np.ndarray, noise_rms: np.ndarray, rng: np.
     return out
 
 
-FTF_ORDER_6205 = 0.39828  # CWRU's drive-end bearing: cage speed / shaft speed
+FTF_ORDER_6205 = PRESETS["cwru-6205-2rs"].cage_ratio("standard")  # CWRU drive end: cage / shaft speed
 
 
 def rotating_load(s: np.ndarray, rows: np.ndarray, f_rel: np.ndarray, rng: np.random.Generator, fs: float,
