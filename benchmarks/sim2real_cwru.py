@@ -18,14 +18,17 @@ Tuning protocol: every choice (simulation ranges, augmentation, transform, windo
 made by looking at the 1797 rpm records only; 1772 and 1750 rpm are reported untouched.  The only normal
 record is at 1797 rpm.
 
-    .venv/bin/python benchmarks/sim2real_cwru.py [--cwru DIR] [--work DIR] [--jobs 2] [--seed 0]
+    .venv/bin/python benchmarks/sim2real_cwru.py [--cwru DIR] [--work DIR] [--jobs 2] [--seed 0 | --seeds 0,1,2]
         [--json FILE] [--model FILE] [--quick] [--tune] [--option KEY=VALUE ...]
 
 ``--tune`` is what the tuning runs used: the 1797 rpm records only, no real-to-real reference (it is
 tested on 1750 rpm), last line ``tuning_1797_macro_accuracy=``.
 
 The last two lines are ``sim2real_macro_accuracy=`` (window level, mean of the four class recalls over
-all records) and ``real2real_macro_accuracy=`` (window level, the three classes at 1750 rpm).
+all records) and ``real2real_macro_accuracy=`` (window level, the three classes at 1750 rpm).  With
+``--seeds`` they are the means over the seeds, printed after each seed's value, the minimum and the
+maximum (one corpus, one training and evaluation per seed: a single run's window macro moves by about
++-0.02 with the training seed, mostly through the one normal record's 14 windows).
 Deterministic for a given seed, machine and library versions (torch runs on ``--threads`` threads).
 """
 
@@ -150,9 +153,14 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="simulation worker processes")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the network is small, and on a "
                    "shared 2-core machine two spinning threads ran 2x slower than one)")
-    p.add_argument("--seed", type=int, default=0, help="training seed (the corpus has its own, in the config)")
+    seeding = p.add_mutually_exclusive_group()
+    seeding.add_argument("--seed", type=int, default=0, help="training seed (the corpus has its own, in the config)")
+    seeding.add_argument("--seeds", type=_seed_list, metavar="N,N,...",
+                   help="train and evaluate once per seed on the same corpus (instead of --seed) and report the "
+                   "spread: a single run's figure moves by about +-0.02 with the seed")
     p.add_argument("--json", type=Path, help="write the results (tables, evaluation, timings) here")
-    p.add_argument("--model", type=Path, help="also save the sim-trained model file here")
+    p.add_argument("--model", type=Path, help="also save the sim-trained model file here (with --seeds: one "
+                   "file per seed, NAME-seedN.pt)")
     p.add_argument("--quick", action="store_true", help="tiny corpus and 1 epoch: a smoke test, not a result")
     p.add_argument("--tune", action="store_true", help="tuning run: evaluate on the 1797 rpm records only and "
                    "skip the real-to-real reference (it tests on 1750 rpm), so 1772 and 1750 rpm stay untouched")
@@ -164,8 +172,6 @@ def main(argv=None) -> int:
     import torch
 
     from generator.ml import sim2real as S
-    from generator.ml.evaluate import evaluate_cwru, format_report
-    from generator.ml.train import save_checkpoint
 
     torch.set_num_threads(args.threads)
     t_start = time.perf_counter()
@@ -183,72 +189,101 @@ def main(argv=None) -> int:
         if not sep or key not in S.Sim2RealConfig.__dataclass_fields__:
             raise SystemExit(f"--option {item}: expected KEY=VALUE with KEY a field of Sim2RealConfig")
         options[key] = json.loads(value)
+    seeds = args.seeds or [args.seed]
     work = args.work or Path(tempfile.mkdtemp(prefix="sim2real-"))
     work.mkdir(parents=True, exist_ok=True)
-    progress = sys.stderr.isatty()
-    log = print
     try:
         corpus = work / "corpus"
         print(f"simulating the training corpus of {args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config} "
               f"into {corpus} ({args.jobs} jobs)", flush=True)
         timings["simulate_s"] = simulate_corpus(args.config, corpus, args.jobs, args.quick)
-        t0 = time.perf_counter()
-        cfg = S.Sim2RealConfig(**{"seed": args.seed, **options})
-        if args.quick:
-            cfg.epochs, cfg.members, cfg.window, cfg.windows_per_record = 1, 2, 2048, 1
-        sim = S.SimRecords([corpus], classes=cfg.classes)
-        counts = np.bincount(sim.labels, minlength=len(cfg.classes))
-        print(f"training on {len(sim)} synthetic records only (" + ", ".join(f"{c} {n}" for c, n in zip(cfg.classes, counts))
-              + f"): {cfg.members} WDCNNs, {cfg.epochs} epochs, window {cfg.window}, transform envorder", flush=True)
-        model, history = S.train_sim2real(sim, cfg, progress=progress, log=log)
-        ckpt = S.make_model_file(model, sim, cfg, history, [corpus])
-        model_path = args.model or (work / "sim2real.pt")
-        save_checkpoint(model_path, ckpt)
-        timings["train_s"] = time.perf_counter() - t0
-
-        t0 = time.perf_counter()
-        quiet = lambda msg: None  # noqa: E731
-        res = evaluate_cwru(model_path, args.cwru, records=[f.record.number for f in files], warn=quiet)
-        timings["evaluate_s"] = time.perf_counter() - t0
-        print()
-        print(format_report(res, title=f"sim2real: synthetic training only, {len(res['per_record'])} real CWRU "
-                                       "drive-end records (1797 rpm: tuning; 1772, 1750 rpm: untouched)"))
-        rows, summary = table(res["per_record"])
-        print("\nper speed and class (window recall = share of windows right; record recall = majority votes right)")
-        print("\n".join(rows))
-        if args.tune:
-            print("per record (votes: " + ", ".join(cfg.classes) + ")")
-            for r in res["per_record"]:
-                print(f"  {r['file']:<24} {r['class']:<11} -> {r['predicted']:<11} {r['window_accuracy']:5.2f} "
-                      f"votes {[r['votes'][c] for c in cfg.classes]}")
-            timings["total_s"] = time.perf_counter() - t_start
-            print("\ntimings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
-            if args.json:
-                args.json.write_text(json.dumps({"sim2real": res, "tables": summary, "timings": timings,
-                                                 "sim2real_config": ckpt["sim2real_config"]}, indent=1, default=str))
-            print(f"tuning_{TUNING_SPEED}_macro_accuracy={res['macro_accuracy']:.4f}")
-            return 0
-
-        t0 = time.perf_counter()
-        print("real2real reference: the same transform and network trained on the CWRU 1797 + 1772 rpm records, "
-              "tested on 1750 rpm", flush=True)
-        ref = real_to_real(args.cwru, files, cfg.transform, cfg.window, args.seed, 1 if args.quick else 12,
-                           progress, lambda m: None)
-        timings["real2real_s"] = time.perf_counter() - t0
-        print(format_report(ref, title="real2real (1750 rpm)"))
+        runs = []
+        for seed in seeds:
+            model_path = args.model or (work / "sim2real.pt")
+            if args.seeds:
+                model_path = model_path.with_name(f"{model_path.stem}-seed{seed}{model_path.suffix}")
+            runs.append(run_seed(args, files, corpus, seed, options, model_path, timings))
         timings["total_s"] = time.perf_counter() - t_start
         print("\ntimings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
         if args.json:
-            args.json.write_text(json.dumps({"sim2real": res, "tables": summary, "real2real": ref,
-                                             "timings": timings, "config": str(args.config),
-                                             "sim2real_config": ckpt["sim2real_config"]}, indent=1, default=str))
-        print(f"sim2real_macro_accuracy={res['macro_accuracy']:.4f}")
-        print(f"real2real_macro_accuracy={ref['macro_accuracy']:.4f}")
+            doc = dict(runs[0]) if len(runs) == 1 else {"seeds": seeds, "runs": runs}
+            args.json.write_text(json.dumps({**doc, "timings": timings, "config": str(args.config)}, indent=1,
+                                            default=str))
+        key = f"tuning_{TUNING_SPEED}_macro_accuracy" if args.tune else "sim2real_macro_accuracy"
+        values = {key: [r["sim2real"]["macro_accuracy"] for r in runs]}
+        if not args.tune:
+            values["real2real_macro_accuracy"] = [r["real2real"]["macro_accuracy"] for r in runs]
+        if len(runs) > 1:
+            print(f"\nover seeds {','.join(map(str, seeds))} (the last lines are the means):")
+            for name, v in values.items():
+                print(f"{name}_per_seed=" + ",".join(f"{x:.4f}" for x in v))
+                print(f"{name}_min={min(v):.4f} {name}_max={max(v):.4f}")
+        for name, v in values.items():
+            print(f"{name}={float(np.mean(v)):.4f}")
     finally:
         if args.work is None:
             shutil.rmtree(work, ignore_errors=True)
     return 0
 
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated integers, e.g. 0,1,2") from None
+    if len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"{text!r}: a seed is repeated")
+    return seeds
+
+
+def run_seed(args, files: list, corpus: Path, seed: int, options: dict, model_path: Path, timings: dict) -> dict:
+    """Train the ensemble with one training seed, evaluate it on ``files`` (and, unless ``--tune``, train and
+    evaluate the real-to-real reference with the same seed); print the reports; return the results."""
+    from generator.ml import sim2real as S
+    from generator.ml.evaluate import evaluate_cwru, format_report
+    from generator.ml.train import save_checkpoint
+
+    progress = sys.stderr.isatty()
+    tag = f"_seed{seed}" if args.seeds else ""
+    t0 = time.perf_counter()
+    cfg = S.Sim2RealConfig(**{"seed": seed, **options})
+    if args.quick:
+        cfg.epochs, cfg.members, cfg.window, cfg.windows_per_record = 1, 2, 2048, 1
+    sim = S.SimRecords([corpus], classes=cfg.classes)
+    counts = np.bincount(sim.labels, minlength=len(cfg.classes))
+    print(f"training on {len(sim)} synthetic records only (" + ", ".join(f"{c} {n}" for c, n in zip(cfg.classes, counts))
+          + f"): {cfg.members} WDCNNs, {cfg.epochs} epochs, window {cfg.window}, transform envorder, seed {seed}",
+          flush=True)
+    model, history = S.train_sim2real(sim, cfg, progress=progress, log=print)
+    ckpt = S.make_model_file(model, sim, cfg, history, [corpus])
+    save_checkpoint(model_path, ckpt)
+    timings[f"train{tag}_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    quiet = lambda msg: None  # noqa: E731
+    res = evaluate_cwru(model_path, args.cwru, records=[f.record.number for f in files], warn=quiet)
+    timings[f"evaluate{tag}_s"] = time.perf_counter() - t0
+    print()
+    print(format_report(res, title=f"sim2real (seed {seed}): synthetic training only, {len(res['per_record'])} real "
+                                   "CWRU drive-end records (1797 rpm: tuning; 1772, 1750 rpm: untouched)"))
+    rows, summary = table(res["per_record"])
+    print("\nper speed and class (window recall = share of windows right; record recall = majority votes right)")
+    print("\n".join(rows))
+    out = {"seed": seed, "sim2real": res, "tables": summary, "sim2real_config": ckpt["sim2real_config"]}
+    if args.tune:
+        print("per record (votes: " + ", ".join(cfg.classes) + ")")
+        for r in res["per_record"]:
+            print(f"  {r['file']:<24} {r['class']:<11} -> {r['predicted']:<11} {r['window_accuracy']:5.2f} "
+                  f"votes {[r['votes'][c] for c in cfg.classes]}")
+        return out
+    t0 = time.perf_counter()
+    print("real2real reference: the same transform and network trained on the CWRU 1797 + 1772 rpm records, "
+          f"tested on 1750 rpm (seed {seed})", flush=True)
+    out["real2real"] = real_to_real(args.cwru, files, cfg.transform, cfg.window, seed, 1 if args.quick else 12,
+                                    progress, lambda m: None)
+    timings[f"real2real{tag}_s"] = time.perf_counter() - t0
+    print(format_report(out["real2real"], title=f"real2real (1750 rpm, seed {seed})"))
+    return out
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -113,6 +113,28 @@ def test_benchmark_pipeline_on_a_tiny_corpus(tmp_path, cwru_dir, capsys):  # cwr
     assert (tmp_path / "work" / "corpus" / "manifest.json").is_file()
 
 
+def test_benchmark_over_several_seeds_reports_each_and_the_mean(tmp_path, cwru_dir, capsys):
+    bench = _benchmark()
+    out_json, model = tmp_path / "res.json", tmp_path / "m.pt"
+    assert bench.main(["--quick", "--tune", "--seeds", "0,1", "--cwru", str(cwru_dir), "--work", str(tmp_path / "w"),
+                       "--jobs", "1", "--json", str(out_json), "--model", str(model)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    per_seed = [float(v) for v in lines[-3].removeprefix("tuning_1797_macro_accuracy_per_seed=").split(",")]
+    res = json.loads(out_json.read_text())
+    assert res["seeds"] == [0, 1] and [r["seed"] for r in res["runs"]] == [0, 1]
+    assert per_seed == [round(r["sim2real"]["macro_accuracy"], 4) for r in res["runs"]]
+    assert lines[-1] == f"tuning_1797_macro_accuracy={np.mean([r['sim2real']['macro_accuracy'] for r in res['runs']]):.4f}"
+    assert {round(r["speed_rpm"]) for r in res["runs"][1]["sim2real"]["per_record"]} == {1797}
+    for seed in (0, 1):
+        ckpt, _ = load_checkpoint(tmp_path / f"m-seed{seed}.pt")
+        assert ckpt["sim2real_config"]["seed"] == seed
+    assert not model.exists()
+    with pytest.raises(SystemExit) as err:
+        bench.main(["--seeds", "0,x"])
+    assert err.value.code == 2
+    assert "expected comma-separated integers" in capsys.readouterr().err
+
+
 def test_weaken_raises_the_background_to_the_drawn_fault_ratio():
     rng = np.random.default_rng(0)
     n, length = 6, 8192
