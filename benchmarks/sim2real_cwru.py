@@ -35,6 +35,7 @@ Deterministic for a given seed, machine and library versions (torch runs on ``--
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import shutil
@@ -197,12 +198,19 @@ def main(argv=None) -> int:
         print(f"simulating the training corpus of {args.config.relative_to(ROOT) if args.config.is_relative_to(ROOT) else args.config} "
               f"into {corpus} ({args.jobs} jobs)", flush=True)
         timings["simulate_s"] = simulate_corpus(args.config, corpus, args.jobs, args.quick)
+        t0 = time.perf_counter()
+        base = S.Sim2RealConfig(**options)
+        if args.quick:
+            base.epochs, base.members, base.window, base.windows_per_record = 1, 2, 2048, 1
+        sim = S.SimRecords([corpus], classes=base.classes)  # read once, shared by every seed's training
+        timings["load_s"] = time.perf_counter() - t0
         runs = []
         for seed in seeds:
             model_path = args.model or (work / "sim2real.pt")
             if args.seeds:
                 model_path = model_path.with_name(f"{model_path.stem}-seed{seed}{model_path.suffix}")
-            runs.append(run_seed(args, files, corpus, seed, options, model_path, timings))
+            cfg = dataclasses.replace(base, seed=options.get("seed", seed))  # --option seed= wins, as before
+            runs.append(run_seed(args, files, corpus, sim, cfg, model_path, timings))
         timings["total_s"] = time.perf_counter() - t_start
         print("\ntimings: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
         if args.json:
@@ -236,20 +244,18 @@ def _seed_list(text: str) -> list[int]:
     return seeds
 
 
-def run_seed(args, files: list, corpus: Path, seed: int, options: dict, model_path: Path, timings: dict) -> dict:
-    """Train the ensemble with one training seed, evaluate it on ``files`` (and, unless ``--tune``, train and
-    evaluate the real-to-real reference with the same seed); print the reports; return the results."""
+def run_seed(args, files: list, corpus: Path, sim, cfg, model_path: Path, timings: dict) -> dict:
+    """Train the ensemble of ``cfg`` (its seed: one training seed) on the simulated records ``sim`` of
+    ``corpus``, evaluate it on ``files`` (and, unless ``--tune``, train and evaluate the real-to-real reference
+    with the same seed); print the reports; return the results."""
     from generator.ml import sim2real as S
     from generator.ml.evaluate import evaluate_cwru, format_report
     from generator.ml.train import save_checkpoint
 
+    seed = cfg.seed
     progress = sys.stderr.isatty()
     tag = f"_seed{seed}" if args.seeds else ""
     t0 = time.perf_counter()
-    cfg = S.Sim2RealConfig(**{"seed": seed, **options})
-    if args.quick:
-        cfg.epochs, cfg.members, cfg.window, cfg.windows_per_record = 1, 2, 2048, 1
-    sim = S.SimRecords([corpus], classes=cfg.classes)
     counts = np.bincount(sim.labels, minlength=len(cfg.classes))
     print(f"training on {len(sim)} synthetic records only (" + ", ".join(f"{c} {n}" for c, n in zip(cfg.classes, counts))
           + f"): {cfg.members} WDCNNs, {cfg.epochs} epochs, window {cfg.window}, transform envorder, seed {seed}",
