@@ -1,6 +1,6 @@
-"""CPU milliseconds per simulated second of the numba kernels, against scipy's solve_ivp, on one core.
+"""CPU milliseconds per simulated second of the numba kernels, against the same kernel run as Python, on one core.
 
-    python benchmarks/bench_simulate.py [--repeats 5] [--scipy-span 0.01]
+    python benchmarks/bench_simulate.py [--repeats 5] [--python-span 0.1]
 
 Measures, in one run, pinned to one core with one numba thread:
 
@@ -11,16 +11,19 @@ Measures, in one run, pinned to one core with one numba thread:
   1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel, as `simulate()` runs it (only the
   two sensor columns are kept at the integration rate; they are resampled to the 12 kHz output
   afterwards) and, for comparison, with all six columns (inner ring x, y, ax, ay as well);
-* the baseline: scipy.integrate.solve_ivp (RK45, max_step = dt) on the same equations of the paper's
-  model (the slow reference right-hand side of tests/naive.py), over a short span scaled to one
-  simulated second (solve_ivp takes about a minute per simulated second).
+* the baseline: the same fast paper kernel (``generator.physics.kernel.integrate``, called as the first
+  row calls it) interpreted by Python, with numba's JIT disabled (``NUMBA_DISABLE_JIT=1``, in a child
+  process of this benchmark), over a short span (``--python-span``, simulated seconds) scaled to one
+  simulated second: what the compilation buys, on the same code and the same numbers (the two runs agree
+  bit for bit).  It replaced a solve_ivp baseline on the slow reference of tests/ (issue 13: benchmarks
+  do not import test code).
 
 The kernels are timed with time.process_time (user + system CPU) over one simulated second (1e5
 steps), best of --repeats runs after a warm-up; the figures are CPU time of the integration only (no
 resampling), including the allocation of its input and output arrays (first-touch page faults cost a
 few ms per simulated second on a virtual machine when they are not reused).
 The figure lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simulated_second=`,
-`scipy_ms_per_simulated_second=` and, for the richest shipped config with every effect of the machine on
+`python_ms_per_simulated_second=` and, for the richest shipped config with every effect of the machine on
 (configs/cwru_ball.toml: rotor forces, structural modes, sensor direction, DAQ filters, ADC, background;
 the whole simulate(), 12 kHz output), `realistic_model_ms_per_simulated_second=` beside
 `plain_simulate_ms_per_simulated_second=` (the same config with the machine off, same run).  The
@@ -51,7 +54,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+PYTHON_CHILD = "--python-kernel-child"  # argv[1] of the child process that times the kernel as Python
 
 
 def cpu_model() -> str:
@@ -74,17 +77,49 @@ def best_ms_per_second(fn, model, n_steps: int, repeats: int) -> float:
     return min(times) * 1000 / (n_steps * model.dt)
 
 
-def scipy_ms_per_second(model, span_s: float) -> float:
-    import naive
-    from scipy.integrate import solve_ivp
+def paper_model():
+    from generator import config
+    from generator.simulate import prepare
 
+    return prepare(config.load(ROOT / "configs/paper_1750rpm.toml"))
+
+
+def digest(a) -> str:
+    import hashlib
+
+    return hashlib.sha256(a.tobytes()).hexdigest()
+
+
+def python_ms_per_second(paper, span_s: float) -> float:
+    """CPU ms per simulated second of the paper kernel with numba's JIT disabled: the child process
+    (this script, argv ``PYTHON_CHILD span_s``, ``NUMBA_DISABLE_JIT=1``) runs ``span_s`` simulated
+    seconds once and prints the figure and the digest of its output, which must be the compiled
+    kernel's bit for bit (the same code, so the same figures)."""
+    import subprocess
+
+    from generator.simulate import run_paper_kernel
+
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, __file__, PYTHON_CHILD, repr(span_s)], env=env, cwd=ROOT, check=True,
+                         stdout=subprocess.PIPE, text=True).stdout.split()
+    if out[-1] != digest(run_paper_kernel(paper, int(round(span_s / paper.dt)))):
+        raise SystemExit("the paper kernel as Python and compiled gave different outputs")
+    return float(out[-2])
+
+
+def python_child(span_s: float) -> None:
+    import numba
+
+    from generator.simulate import run_paper_kernel
+
+    if not numba.config.DISABLE_JIT:
+        raise SystemExit(f"{PYTHON_CHILD}: run with NUMBA_DISABLE_JIT=1")
+    paper = paper_model()
+    n = int(round(span_s / paper.dt))
+    run_paper_kernel(paper, 10)  # warm-up: the first call's imports and allocations
     t0 = time.process_time()
-    sol = solve_ivp(lambda t, s: naive.derivative(t, s, model), (0.0, span_s), model.state0, method="RK45",
-                    max_step=model.dt, rtol=1e-6, atol=1e-12)
-    elapsed = time.process_time() - t0
-    if not sol.success:
-        raise RuntimeError(sol.message)
-    return elapsed * 1000 / span_s
+    out = run_paper_kernel(paper, n)
+    print((time.process_time() - t0) * 1000 / (n * paper.dt), digest(out))
 
 
 def peak_rss_mb(config: Path, duration_s: float, out: Path, *overrides: str) -> float:
@@ -191,7 +226,8 @@ def main() -> None:
     ap.add_argument("--memory", action=argparse.BooleanOptionalAction, default=True,
                     help="also measure the peak memory of a 60 s against a 1 s record")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--scipy-span", type=float, default=0.01, help="simulated seconds for solve_ivp")
+    ap.add_argument("--python-span", type=float, default=0.1,
+                    help="simulated seconds of the kernel run as Python (the baseline), scaled to one second")
     args = ap.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
@@ -201,7 +237,7 @@ def main() -> None:
     from generator import config
     from generator.simulate import prepare, run_general_kernel, run_kernel, run_paper_kernel
 
-    paper = prepare(config.load(ROOT / "configs/paper_1750rpm.toml"))
+    paper = paper_model()
     full = prepare(config.load(ROOT / "configs/cwru_ball.toml", machine_off()))
     assert paper.paper_compatible and not full.paper_compatible and full.housing and full.slip_sigma > 0
     n = int(round(1.0 / paper.dt))
@@ -219,17 +255,20 @@ def main() -> None:
         figures.append(cpu)
         print(f"{label + ':':54s}{cpu:8.2f} ms per simulated second")
     numba_ms, full_ms = figures[0], figures[2]
-    scipy_ms = scipy_ms_per_second(paper, args.scipy_span)
-    print(f"{'paper model, solve_ivp RK45 (max_step = dt):':54s}{scipy_ms:8.0f} ms per simulated second "
-          f"(measured over {args.scipy_span:g} s, scaled)")
-    print(f"speed-up of the fast kernel over solve_ivp: {scipy_ms / numba_ms:.0f}x")
+    python_ms = python_ms_per_second(paper, args.python_span)
+    print(f"{'paper model, fast kernel as Python (no JIT):':54s}{python_ms:8.0f} ms per simulated "
+          f"second (measured over {args.python_span:g} s, scaled)")
+    print(f"speed-up of the fast kernel over the same kernel as Python: {python_ms / numba_ms:.0f}x")
     print(f"full_model_ms_per_simulated_second={full_ms:.3f}")
     print(f"numba_ms_per_simulated_second={numba_ms:.3f}")
-    print(f"scipy_ms_per_simulated_second={scipy_ms:.1f}")
+    print(f"python_ms_per_simulated_second={python_ms:.1f}")
     realistic_figures(args.repeats)
     if args.memory:
         memory_figures()
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == [PYTHON_CHILD]:
+        python_child(float(sys.argv[2]))
+    else:
+        main()
