@@ -48,12 +48,26 @@ def daq_filters(cfg, fs_hz: float) -> list[np.ndarray]:
     return out
 
 
+class DaqFilters:
+    """The DAQ filters as a stream: ``apply(block)`` filters the next (channels, m) block causally, each
+    filter's state carried from block to block (sosfilt's ``zi``), so the blocks give what one call over
+    the whole record gives; each filter starts in steady state at the first sample it sees."""
+
+    def __init__(self, sections: list[np.ndarray]):
+        self.sections = sections
+        self.state: list[np.ndarray | None] = [None] * len(sections)
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        for i, sos in enumerate(self.sections):
+            if self.state[i] is None:  # (sections, channels, 2)
+                self.state[i] = np.moveaxis(sps.sosfilt_zi(sos)[None, :, :] * x[:, 0][:, None, None], 0, 1)
+            x, self.state[i] = sps.sosfilt(sos, x, axis=-1, zi=self.state[i])
+        return x
+
+
 def apply_filters(x: np.ndarray, sections: list[np.ndarray]) -> np.ndarray:
     """Run ``x`` (channels, n) through the filters, causally, each started in steady state at x[:, 0]."""
-    for sos in sections:
-        zi = sps.sosfilt_zi(sos)[None, :, :] * x[:, 0][:, None, None]  # (channels, sections, 2)
-        x, _ = sps.sosfilt(sos, x, axis=-1, zi=np.moveaxis(zi, 0, 1))
-    return x
+    return DaqFilters(sections).apply(x)
 
 
 def quantise(x: np.ndarray, bits: int, full_scale: float) -> np.ndarray:

@@ -8,19 +8,27 @@ random stream of the record's seed, independently per channel:
   per octave above the corner and flat below it (0: white; -3: pink);
 * **noise band** (``band_rms``, ``band_hz``, ``band_width_hz``): Gaussian noise of flat density over the
   band (machine noise through a structure), clipped to (0, fs/2);
-* both are made by shaping the spectrum of white Gaussian noise (rfft, multiply, irfft), scaled so that the
-  expected mean square is exactly the sum of the two RMS^2;
+* both come from one FIR filter (:class:`ShapedNoise`): white Gaussian noise through the filter whose
+  amplitude response is sqrt of the summed density on a grid of ``FLOOR_TAPS`` frequencies (fs / 8192: 1.5 Hz
+  at 12 kHz), scaled so that the expected mean square is exactly the sum of the two RMS^2 (Parseval: the
+  taps' sum of squares), streamed block by block (overlap-save, the white noise's last taps carried over),
+  so the record's memory does not grow with the filter and the noise is stationary from the first sample;
 * **EMI tone** (``emi_rms``, ``emi_hz``, ``emi_modulation``, ``emi_modulation_order`` = k): A (1 + m cos(2 pi
   k f_line t + p1)) cos(2 pi f_e t + p2), A such that its RMS is ``emi_rms`` (RMS^2 = A^2 (1 + m^2 / 2) / 2),
   f_line = ``motor.line_hz``: lines at f_e and f_e +- k f_line;
 * **random impacts** (``impact_rate_hz``, ``impact_peak_m_s2``, ``impact_mode_hz``, ``impact_damping_ratio``):
-  a Poisson process of impacts of random sign, each the impulse response exp(-zeta w t) sin(w_d t) of a
-  mode, scaled to the peak;
+  a Poisson process of impacts of random sign over the record, each the impulse response exp(-zeta w t)
+  sin(w_d t) of a mode, scaled to the peak, added where it overlaps each block;
 * **shaft comb** (``shaft_comb_rms``, ``shaft_comb_harmonics``, ``shaft_comb_mode_hz``,
   ``shaft_comb_damping_ratio``): equal harmonics k = 1..K of the shaft angle with random phases, each
   weighted by the mode's band-pass |B(k f_r)| and phase (B as in :mod:`generator.physics.structure`,
   f_r the nominal shaft speed) and scaled to the RMS (sum c_k^2 / 2 = RMS^2); the harmonics follow the
   shaft angle, so they follow a speed profile.
+
+:class:`Background` makes them block by block (``add(out, first, t, shaft_angle)``), so a record's memory is
+its output and one block: every source but the floor is a function of the sample's time or shaft angle, or
+of draws made once per record (phases, the impacts' times), and the floor's filter carries its input.
+:func:`background` is the same over a whole record at once.
 """
 
 from __future__ import annotations
@@ -57,40 +65,69 @@ def floor_density(f_hz: np.ndarray, slope_db_per_octave: float, corner_hz: float
     return (np.maximum(f_hz, corner_hz) / corner_hz) ** (slope_db_per_octave / DECIBEL_PER_OCTAVE_WHITE)
 
 
+FLOOR_TAPS = 8192  # FIR taps of the coloured floor and the noise band: the density's frequency grid
+BLOCK = 1 << 16  # output samples per block of the output-rate stages (generator.machine.finish)
+
+
 def _scaled(density: np.ndarray, rms: float, weights: np.ndarray, n: int) -> np.ndarray:
     """``density`` scaled so that white noise shaped by sqrt(it) has an expected mean square of rms^2."""
     total = float(np.sum(weights * density)) / n
     return density * (rms * rms / total) if total > 0 else density * 0.0
 
 
-def shaped_noise(cfg, fs_hz: float, n: int, rng: np.random.Generator) -> np.ndarray:
-    """The coloured floor plus the noise band, one channel of ``n`` samples."""
-    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+def floor_taps(cfg, fs_hz: float, n_taps: int = FLOOR_TAPS) -> np.ndarray:
+    """The FIR filter of the coloured floor plus the noise band: linear phase, ``n_taps`` taps whose
+    amplitude response at the frequencies k fs / n_taps is sqrt of the summed density, and whose sum of
+    squares (the output's mean square for unit white noise in) is floor_rms^2 + band_rms^2."""
+    f = np.fft.rfftfreq(n_taps, 1.0 / fs_hz)
     weights = np.full(len(f), 2.0)  # each interior bin holds a pair of conjugate frequencies
     weights[0] = 1.0
-    if n % 2 == 0:
+    if n_taps % 2 == 0:
         weights[-1] = 1.0
     density = np.zeros(len(f))
     if cfg["background.floor_rms"] > 0:
         s = floor_density(f, cfg["background.slope_db_per_octave"], cfg["background.floor_corner_hz"])
         s[0] = 0.0  # no DC
-        density += _scaled(s, cfg["background.floor_rms"], weights, n)
+        density += _scaled(s, cfg["background.floor_rms"], weights, n_taps)
     if cfg["background.band_rms"] > 0:
         lo = cfg["background.band_hz"] - 0.5 * cfg["background.band_width_hz"]
         hi = cfg["background.band_hz"] + 0.5 * cfg["background.band_width_hz"]
         s = ((f >= lo) & (f <= hi) & (f > 0)).astype(float)
-        density += _scaled(s, cfg["background.band_rms"], weights, n)
-    white = np.fft.rfft(rng.standard_normal(n))
-    return np.fft.irfft(white * np.sqrt(density), n=n)
+        density += _scaled(s, cfg["background.band_rms"], weights, n_taps)
+    # zero phase, then delayed by half the length (a causal, linear-phase filter); Parseval:
+    # sum h^2 = sum(weights density) / n_taps, the scaled total
+    return np.roll(np.fft.irfft(np.sqrt(density), n=n_taps), n_taps // 2)
 
 
-def emi(cfg, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+class ShapedNoise:
+    """White Gaussian noise from ``rng`` through the FIR ``taps``, a stream of blocks (overlap-save):
+    ``next(m)`` returns the next m samples.  The white noise starts ``len(taps) - 1`` samples before the
+    first output, so the output is stationary from its first sample."""
+
+    def __init__(self, taps: np.ndarray, rng: np.random.Generator):
+        self.taps, self.rng = taps, rng
+        self.history = rng.standard_normal(len(taps) - 1)
+        self._spectra: dict[int, np.ndarray] = {}
+
+    def next(self, m: int) -> np.ndarray:
+        from scipy import fft
+
+        buf = np.concatenate((self.history, self.rng.standard_normal(m)))
+        size = fft.next_fast_len(len(buf), real=True)
+        if size not in self._spectra:
+            self._spectra[size] = fft.rfft(self.taps, size)
+        y = fft.irfft(fft.rfft(buf, size) * self._spectra[size], size)[len(self.history):len(buf)]
+        self.history = buf[m:]
+        return y
+
+
+def emi_tone(cfg, t: np.ndarray, phases: np.ndarray) -> np.ndarray:
+    """The EMI tone at the times ``t`` (s), with its two random phases (modulation, carrier)."""
     m = cfg["background.emi_modulation"]
     amp = cfg["background.emi_rms"] * math.sqrt(2.0 / (1.0 + 0.5 * m * m))
-    p1, p2 = rng.uniform(0.0, 2 * math.pi, 2)
     f_mod = cfg["background.emi_modulation_order"] * cfg["motor.line_hz"]
-    return amp * (1.0 + m * np.cos(2 * math.pi * f_mod * t + p1)) * np.cos(
-        2 * math.pi * cfg["background.emi_hz"] * t + p2)
+    return amp * (1.0 + m * np.cos(2 * math.pi * f_mod * t + phases[0])) * np.cos(
+        2 * math.pi * cfg["background.emi_hz"] * t + phases[1])
 
 
 def impact_kernel(mode_hz: float, zeta: float, fs_hz: float) -> np.ndarray:
@@ -104,14 +141,26 @@ def impact_kernel(mode_hz: float, zeta: float, fs_hz: float) -> np.ndarray:
     return k / (math.exp(-zeta * w * tp) * math.sin(wd * tp))
 
 
-def impacts(cfg, fs_hz: float, n: int, rng: np.random.Generator) -> np.ndarray:
-    from scipy.signal import fftconvolve
+class Impacts:
+    """The random impacts of a record of ``n`` samples: a Poisson number of impacts at uniform sample
+    indices with random signs, drawn at once (a few per second); ``add(out, first)`` adds the responses
+    that overlap the block starting at sample ``first`` (the record starts quiet: no impact before it)."""
 
-    count = rng.poisson(cfg["background.impact_rate_hz"] * n / fs_hz)
-    train = np.zeros(n)
-    np.add.at(train, rng.integers(0, n, count), rng.choice((-1.0, 1.0), count))
-    kernel = impact_kernel(cfg["background.impact_mode_hz"], cfg["background.impact_damping_ratio"], fs_hz)
-    return cfg["background.impact_peak_m_s2"] * fftconvolve(train, kernel)[:n]
+    def __init__(self, cfg, fs_hz: float, n: int, rng: np.random.Generator):
+        count = rng.poisson(cfg["background.impact_rate_hz"] * n / fs_hz)
+        at = rng.integers(0, n, count)
+        sign = rng.choice((-1.0, 1.0), count)
+        order = np.argsort(at, kind="stable")
+        self.at, self.sign = at[order], sign[order]
+        self.kernel = cfg["background.impact_peak_m_s2"] * impact_kernel(
+            cfg["background.impact_mode_hz"], cfg["background.impact_damping_ratio"], fs_hz)
+
+    def add(self, out: np.ndarray, first: int) -> None:
+        k, end = len(self.kernel), first + len(out)
+        lo, hi = np.searchsorted(self.at, (first - k + 1, end))
+        for p, s in zip(self.at[lo:hi].tolist(), self.sign[lo:hi].tolist()):
+            a, b = max(p, first), min(p + k, end)
+            out[a - first:b - first] += s * self.kernel[a - p:b - p]
 
 
 def comb_weights(cfg, shaft_hz: float) -> np.ndarray:
@@ -122,45 +171,68 @@ def comb_weights(cfg, shaft_hz: float) -> np.ndarray:
     return 2 * zeta * s / (s * s + 2 * zeta * s + 1)
 
 
-COMB_BLOCK = 1 << 16  # output samples per block of the shaft comb's Horner sums
-
-
-def shaft_comb(cfg, shaft_angle: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    shaft_hz = cfg["operating.speed_rpm"] / 60.0
-    b = comb_weights(cfg, shaft_hz)
+def comb_coefficients(cfg, rng: np.random.Generator) -> np.ndarray:
+    """a_k = c_k exp(i phase_k) of harmonics k = 1..K: the mode's weights, scaled to the RMS, random phases."""
+    b = comb_weights(cfg, cfg["operating.speed_rpm"] / 60.0)
     c = np.abs(b) * cfg["background.shaft_comb_rms"] / math.sqrt(0.5 * float(np.sum(np.abs(b) ** 2)))
-    phase = rng.uniform(0.0, 2 * math.pi, len(b)) + np.angle(b)
-    # sum_k c_k cos(k theta + phase_k) = Re sum_k a_k z^k, z = exp(i theta), a_k = c_k exp(i phase_k): Horner in z
-    a = c * np.exp(1j * phase)
-    out = np.empty(len(shaft_angle))
-    for i in range(0, len(shaft_angle), COMB_BLOCK):  # in blocks: complex temporaries of a block, not a record
-        z = np.exp(1j * shaft_angle[i:i + COMB_BLOCK])
-        acc = np.zeros(len(z), dtype=complex)
-        for k in range(len(b) - 1, -1, -1):
-            acc += a[k]
-            acc *= z
-        out[i:i + COMB_BLOCK] = acc.real
-    return out
+    return c * np.exp(1j * (rng.uniform(0.0, 2 * math.pi, len(b)) + np.angle(b)))
+
+
+def shaft_comb(a: np.ndarray, shaft_angle: np.ndarray) -> np.ndarray:
+    """sum_k c_k cos(k theta + phase_k) = Re sum_k a_k z^k, z = exp(i theta): Horner in z."""
+    z = np.exp(1j * shaft_angle)
+    acc = np.zeros(len(z), dtype=complex)
+    for k in range(len(a) - 1, -1, -1):
+        acc += a[k]
+        acc *= z
+    return acc.real
+
+
+class Background:
+    """Every configured source of a record of ``n`` samples and ``channels`` channels, block by block.
+
+    Source s of channel c draws from ``seed_sequence.spawn_key + (s, c)``, so switching one source on or off
+    leaves the others' draws unchanged, and the draws do not depend on how the record is cut into blocks."""
+
+    def __init__(self, cfg, fs_hz: float, n: int, channels: int, seed_sequence: np.random.SeedSequence):
+        def rng(source, c):
+            return np.random.default_rng(np.random.SeedSequence(
+                seed_sequence.entropy, spawn_key=tuple(seed_sequence.spawn_key) + (STREAMS[source], c)))
+
+        self.cfg = cfg
+        self.floor = self.emi = self.impacts = self.comb = None
+        if cfg["background.floor_rms"] > 0 or cfg["background.band_rms"] > 0:
+            taps = floor_taps(cfg, fs_hz)
+            self.floor = [ShapedNoise(taps, rng("floor", c)) for c in range(channels)]
+        if cfg["background.emi_rms"] > 0:
+            self.emi = [rng("emi", c).uniform(0.0, 2 * math.pi, 2) for c in range(channels)]
+        if cfg["background.impact_rate_hz"] > 0 and cfg["background.impact_peak_m_s2"] > 0:
+            self.impacts = [Impacts(cfg, fs_hz, n, rng("impacts", c)) for c in range(channels)]
+        if cfg["background.shaft_comb_rms"] > 0:
+            self.comb = [comb_coefficients(cfg, rng("shaft_comb", c)) for c in range(channels)]
+
+    def add(self, out: np.ndarray, first: int, t: np.ndarray, shaft_angle: np.ndarray) -> None:
+        """Add the sources to ``out`` (channels, m), the record's samples first .. first + m - 1, at the
+        times ``t`` (s) and shaft angles ``shaft_angle`` (rad) of those samples.  Blocks come in order."""
+        for c in range(out.shape[0]):
+            if self.floor is not None:
+                out[c] += self.floor[c].next(out.shape[1])
+            if self.emi is not None:
+                out[c] += emi_tone(self.cfg, t, self.emi[c])
+            if self.impacts is not None:
+                self.impacts[c].add(out[c], first)
+            if self.comb is not None:
+                out[c] += shaft_comb(self.comb[c], shaft_angle)
 
 
 def background(cfg, fs_hz: float, t: np.ndarray, shaft_angle: np.ndarray, channels: int,
                seed_sequence: np.random.SeedSequence) -> np.ndarray:
-    """Every configured source, (channels, len(t)), m/s^2; ``t`` and ``shaft_angle`` at the output samples.
-
-    Source s of channel c draws from ``seed_sequence.spawn_key + (s, c)``, so switching one source on or off
-    leaves the others' draws unchanged."""
+    """Every configured source over a whole record, (channels, len(t)), m/s^2; ``t`` and ``shaft_angle`` at
+    the output samples (:class:`Background` in blocks of ``BLOCK``)."""
     n = len(t)
     out = np.zeros((channels, n))
-    for c in range(channels):
-        def rng(source):
-            return np.random.default_rng(np.random.SeedSequence(
-                seed_sequence.entropy, spawn_key=tuple(seed_sequence.spawn_key) + (STREAMS[source], c)))
-        if cfg["background.floor_rms"] > 0 or cfg["background.band_rms"] > 0:
-            out[c] += shaped_noise(cfg, fs_hz, n, rng("floor"))
-        if cfg["background.emi_rms"] > 0:
-            out[c] += emi(cfg, t, rng("emi"))
-        if cfg["background.impact_rate_hz"] > 0 and cfg["background.impact_peak_m_s2"] > 0:
-            out[c] += impacts(cfg, fs_hz, n, rng("impacts"))
-        if cfg["background.shaft_comb_rms"] > 0:
-            out[c] += shaft_comb(cfg, shaft_angle, rng("shaft_comb"))
+    sources = Background(cfg, fs_hz, n, channels, seed_sequence)
+    for a in range(0, n, BLOCK):
+        b = min(a + BLOCK, n)
+        sources.add(out[:, a:b], a, t[a:b], shaft_angle[a:b])
     return out

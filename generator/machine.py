@@ -12,9 +12,13 @@ the structural modes of :mod:`generator.physics.structure`, resampled, with the 
 4. the ADC's quantisation (:func:`generator.acquisition.quantise`).
 
 Each step is skipped when its keys are off, so a config without them gives the record of before bit for bit.
+The steps run block by block over the record, in place, each carrying its state (the floor's filter input,
+the DAQ filters' memories) from block to block: a record's memory is its output and one block.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
@@ -52,17 +56,30 @@ def is_on(cfg) -> bool:
     return acquisition.is_on(cfg) or background.is_on(cfg)
 
 
-def finish(cfg, sig: np.ndarray, fs_hz: float, t: np.ndarray, shaft_angle: np.ndarray,
-           seed_sequence: np.random.SeedSequence) -> np.ndarray:
-    """Steps 1-4 of the module docstring on ``sig`` (2, n) at ``fs_hz``; ``t`` (s) and ``shaft_angle`` (rad)
-    at its samples."""
-    if cfg["sensor.angle_deg"] is not None:
-        sig = acquisition.project(sig, cfg["sensor.angle_deg"])
-    if background.is_on(cfg):
-        sig = sig + background.background(cfg, fs_hz, t, shaft_angle, sig.shape[0], seed_sequence)
-    sections = acquisition.daq_filters(cfg, fs_hz)
-    if sections:
-        sig = acquisition.apply_filters(sig, sections)
-    if cfg["acquisition.bits"] > 0:
-        sig = acquisition.quantise(sig, cfg["acquisition.bits"], cfg["acquisition.full_scale_m_s2"])
+def finish(cfg, sig: np.ndarray, fs_hz: float, t0_s: float, shaft_angle: Callable[[np.ndarray], np.ndarray],
+           seed_sequence: np.random.SeedSequence, block: int = background.BLOCK) -> np.ndarray:
+    """Steps 1-4 of the module docstring on ``sig`` (2, n) at ``fs_hz``, in place, in blocks of ``block``
+    samples (each step carries its state from block to block: the result does not depend on ``block``);
+    sample i lies at t0_s + i / fs_hz, ``shaft_angle(t)`` gives the shaft angle (rad) at times t.  Memory:
+    ``sig`` and a block."""
+    angle = cfg["sensor.angle_deg"]
+    n = sig.shape[1]
+    sources = background.Background(cfg, fs_hz, n, sig.shape[0], seed_sequence) if background.is_on(cfg) else None
+    daq = acquisition.DaqFilters(acquisition.daq_filters(cfg, fs_hz))
+    bits = cfg["acquisition.bits"]
+    for a in range(0, n, block):
+        b = min(a + block, n)
+        x = sig[:, a:b]
+        if angle is not None:
+            x = acquisition.project(x, angle)
+        if sources is not None:
+            t = t0_s + np.arange(a, b) / fs_hz
+            extra = np.zeros(x.shape)
+            sources.add(extra, a, t, shaft_angle(t))
+            x = x + extra
+        if daq.sections:
+            x = daq.apply(x)
+        if bits > 0:
+            x = acquisition.quantise(x, bits, cfg["acquisition.full_scale_m_s2"])
+        sig[:, a:b] = x
     return sig

@@ -41,13 +41,12 @@ WANDER_STEP_RAD = 0.25  # the spin-axis wander's random-walk step per contact pa
 BLOCK_STEPS = 1 << 15  # integration steps per kernel block (a multiple of general.BLOCK_QUANTUM)
 MAX_STEPS = 10**9  # integration steps one record may take (settle, record and tail; see check)
 # memory a record needs beyond the imports and the blocks (see record_memory_bytes): bytes per output
-# sample and channel, without and with the machine's output-rate steps (generator.machine: sensor
-# direction, background, DAQ filters, ADC), and, for a resampler that holds the whole stream (the spline
-# path), per integration step and channel.  Measured peak resident memory (benchmarks/bench_simulate.py,
-# configs/cwru_ball.toml, 60 s against 1 s): 16, 63 (every machine effect on) and 168 bytes; the figures
-# here leave headroom for other allocators and numpy temporaries.
+# sample and channel (the machine's output-rate steps, generator.machine, work in blocks and add none) and,
+# for a resampler that holds the whole stream (the spline path), per integration step and channel.  Measured
+# peak resident memory (benchmarks/bench_simulate.py, configs/cwru_ball.toml, 60 s against 1 s): 16 (16.7
+# with every machine effect on) and 169 bytes; the figures here leave headroom for other allocators and
+# numpy temporaries.
 OUTPUT_BYTES_PER_SAMPLE = 32
-MACHINE_OUTPUT_BYTES_PER_SAMPLE = 96
 WHOLE_STREAM_BYTES_PER_STEP = 200
 
 DERIVED_UNITS = {
@@ -163,16 +162,14 @@ def record_steps(cfg: dict[str, Any]) -> tuple[int, int, int]:
 
 
 def record_memory_bytes(cfg: dict[str, Any]) -> int:
-    """Estimated memory one record needs on top of the imports: its output (float64 while the noise is
-    added, float32 when written: ``OUTPUT_BYTES_PER_SAMPLE`` per sample and channel, or
-    ``MACHINE_OUTPUT_BYTES_PER_SAMPLE`` with the machine's output-rate steps, whole-record arrays) and, when the
-    resampler holds the whole stream (a rate ratio that is not a small fraction), the integration-rate
-    signal with the temporaries of its zero-phase filter and spline.  The kernel's blocks are a fixed
-    few MB (``BLOCK_STEPS``).  The per-sample figures are measured (benchmarks/bench_simulate.py, the
-    peak resident memory of long against short records) with headroom."""
+    """Estimated memory one record needs on top of the imports: its output (float64 while it is made,
+    float32 when written: ``OUTPUT_BYTES_PER_SAMPLE`` per sample and channel; the machine's output-rate
+    steps work in blocks, in place) and, when the resampler holds the whole stream (a rate ratio that is not
+    a small fraction), the integration-rate signal with the temporaries of its zero-phase filter and
+    spline.  The kernel's blocks are a fixed few MB (``BLOCK_STEPS``).  The per-sample figures are measured
+    (benchmarks/bench_simulate.py, the peak resident memory of long against short records) with headroom."""
     n_out = int(round(cfg["signal.duration_s"] * cfg["signal.fs_hz"]))
-    machine_on = machine.is_on(cfg) or cfg["sensor.angle_deg"] is not None
-    need = n_out * len(CHANNELS) * (MACHINE_OUTPUT_BYTES_PER_SAMPLE if machine_on else OUTPUT_BYTES_PER_SAMPLE)
+    need = n_out * len(CHANNELS) * OUTPUT_BYTES_PER_SAMPLE
     if holds_whole_stream(1.0 / cfg["model.dt_s"], cfg["signal.fs_hz"]):
         need += sum(record_steps(cfg)) * len(CHANNELS) * WHOLE_STREAM_BYTES_PER_STEP
     return need
@@ -572,8 +569,7 @@ def simulate(cfg: dict[str, Any]) -> Record:
     rng = np.random.default_rng(np.random.SeedSequence(cfg["seed"], spawn_key=(NOISE_STREAM,)))
     sig = add_noise(sig, cfg["signal.snr_db"], rng, cfg["signal.noise_rms"])
     if machine.is_on(cfg):  # sensor direction, background sources, DAQ filters, ADC (generator.machine)
-        t = record_steps(cfg)[0] * model.dt + np.arange(sig.shape[1]) / fs
-        sig = machine.finish(cfg, sig, fs, t, shaft_motion_at(cfg, t)[0],
+        sig = machine.finish(cfg, sig, fs, record_steps(cfg)[0] * model.dt, lambda t: shaft_motion_at(cfg, t)[0],
                              np.random.SeedSequence(cfg["seed"], spawn_key=(MACHINE_STREAM,)))
     label = CLASSES.index(class_of(cfg["fault.type"]))
     return Record(signal=sig.astype(np.float32), fs_hz=fs, channels=machine.channels(cfg), label=label,

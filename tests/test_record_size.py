@@ -66,6 +66,7 @@ def test_the_same_record_passes_with_the_memory_there_is():
 
 
 @pytest.mark.parametrize("key", ["acquisition.bits=16", "sensor.angle_deg=0", "background.floor_rms=0.1"])
-def test_the_machine_output_steps_count_their_whole_record_arrays(key):
+def test_the_machine_output_steps_need_no_more_than_the_output(key):
+    """They work in blocks, in place (generator.machine.finish): the estimate is the plain record's."""
     cfg = load_config("paper_1750rpm", "signal.duration_s=60", "signal.fs_hz=12000", key)
-    assert simulate.record_memory_bytes(cfg) == 60 * 12000 * 2 * simulate.MACHINE_OUTPUT_BYTES_PER_SAMPLE
+    assert simulate.record_memory_bytes(cfg) == 60 * 12000 * 2 * simulate.OUTPUT_BYTES_PER_SAMPLE

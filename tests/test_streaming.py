@@ -189,3 +189,58 @@ def test_carried_state_in_python_source_matches_jitted(tmp_path):
     for name, overrides in (("paper_1750rpm", ("fault.position_deg=1",)), ("cwru_ball", ("model.slip_percent=5",))):
         jitted = simulate.run_kernel(simulate.prepare(load_config(name, *overrides)), 1300, block_steps=512)
         assert np.max(np.abs(got[name] - jitted) / np.abs(jitted).max(axis=0)) < 1e-9
+
+
+# --- the output-rate stages (generator.machine.finish): blocks of the record ----------------------------
+
+def test_the_machine_stages_in_blocks_are_the_whole_record_at_once():
+    """Sensor direction, background, DAQ filters, ADC in blocks of 777 samples against one block holding the
+    record: identical, except the coloured floor's overlap-save FFTs (other lengths) round differently."""
+    from generator import machine, simulate
+
+    cfg = load_config("cwru_ball", "signal.duration_s=0.5")
+    model = simulate.prepare(cfg)
+    sig = simulate.sensor_signal(model)
+    fs, t0 = cfg["signal.fs_hz"], simulate.record_steps(cfg)[0] * model.dt
+    seeds = np.random.SeedSequence(cfg["seed"], spawn_key=(simulate.MACHINE_STREAM,))
+
+    def run(c, block):
+        return machine.finish(c, sig.copy(), fs, t0, lambda t: simulate.shaft_motion_at(c, t)[0], seeds, block=block)
+
+    assert np.abs(run(cfg, 777) - run(cfg, sig.shape[1])).max() <= 1e-12 * np.abs(sig).max()
+    no_floor = dict(cfg, **{"background.floor_rms": 0.0, "background.band_rms": 0.0, "acquisition.bits": 0})
+    assert np.array_equal(run(no_floor, 777), run(no_floor, sig.shape[1]))
+
+
+def test_random_impacts_in_blocks_are_the_convolution_of_their_train():
+    """The impacts added block by block against numpy's convolution of the impulse train with the mode's
+    response, truncated at the record's end (the reference the blocks must match)."""
+    from generator import background
+
+    cfg = load_config("cwru_ball", "background.impact_rate_hz=40")
+    n, fs = 30000, 12000.0
+    imp = background.Impacts(cfg, fs, n, np.random.default_rng(4))
+    out = np.zeros(n)
+    for a in range(0, n, 4096):
+        imp.add(out[a:a + 4096], a)
+    train = np.zeros(n)
+    np.add.at(train, imp.at, imp.sign)
+    assert len(imp.at) > 10
+    assert np.allclose(out, np.convolve(train, imp.kernel)[:n], rtol=0, atol=1e-12 * np.abs(imp.kernel).max())
+
+
+def test_the_streamed_floor_is_stationary_from_its_first_sample_and_cut_independent():
+    """The floor's filter starts on white noise from before the record: the first samples have the
+    specified variance (over 3000 records; a filter started on zeros would give h[0]^2 there, about 0), and a
+    stream cut anywhere gives the same samples."""
+    from generator import background
+
+    cfg = load_config("cwru_ball", "background.band_rms=0", "background.floor_rms=1.0")
+    taps = background.floor_taps(cfg, 12000.0)
+    assert np.sum(taps**2) == pytest.approx(1.0, rel=1e-12)  # Parseval: the specified mean square
+    first = np.array([background.ShapedNoise(taps, np.random.default_rng(s)).next(1)[0] for s in range(3000)])
+    assert np.mean(first**2) == pytest.approx(1.0, rel=0.1)  # Gaussian: standard error sqrt(2 / 3000) = 2.6 %
+    whole = background.ShapedNoise(taps, np.random.default_rng(1)).next(20000)
+    cut = background.ShapedNoise(taps, np.random.default_rng(1))
+    parts = np.concatenate([cut.next(m) for m in (1, 4999, 7000, 8000)])
+    assert np.allclose(parts, whole, rtol=0, atol=1e-12)
