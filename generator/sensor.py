@@ -41,6 +41,8 @@ from pathlib import Path
 import numpy as np
 from scipy import signal as sps
 
+from .physics._jit import njit
+
 
 def resample(x: np.ndarray, fs_in: float, fs_out: float, axis: int = -1) -> np.ndarray:
     """Resample ``x`` from ``fs_in`` to ``fs_out`` with an anti-alias low-pass filter.
@@ -117,7 +119,7 @@ class Passthrough:
 
 
 def _work_dtype(dtype) -> np.dtype:
-    """The dtype resample_poly filters in: the input's if it is floating, else float64."""
+    """The dtype resample_poly designs its filter in: the input's if it is floating, else float64."""
     dtype = np.dtype(dtype)
     return dtype if np.issubdtype(dtype, np.floating) else np.dtype(np.float64)
 
@@ -134,7 +136,9 @@ class PolyphaseResampler:
     suffices to run upfirdn on the inputs an output depends on, starting at an input index that is a
     multiple of ``down`` (there the polyphase phase is the one of the whole stream), and to keep only
     the outputs whose inputs have all arrived.  The zero terms that resample_poly's edge padding adds
-    (or that :meth:`flush` adds as explicit zeros) do not change a sum.  State: the last ``taps`` + at
+    (or that :meth:`flush` adds as explicit zeros) do not change a sum.  The sums are formed by
+    :func:`_polyphase`, a compiled copy of upfirdn's loop that computes only the outputs emitted (upfirdn
+    itself computed every output of the buffer, a third of them again at the next block).  State: the last ``taps`` + at
     most ``down`` inputs.
     """
 
@@ -149,10 +153,15 @@ class PolyphaseResampler:
         h *= self.up
         pre = self.down - half_len % self.down
         self.h = np.concatenate((np.zeros(pre, dtype=self.dtype), h))
+        # upfirdn's layout of the taps: per phase, transposed and flipped (scipy's _pad_h)
+        padded = np.zeros(len(self.h) + (-len(self.h) % self.up), dtype=self.dtype)
+        padded[:len(self.h)] = self.h
+        self._sum_dtype = np.result_type(self.dtype, np.float32)  # what upfirdn sums in (float16: float32)
+        self._h_trans_flip = np.ascontiguousarray(padded.reshape(-1, self.up).T[:, ::-1].ravel(), self._sum_dtype)
         self.taps = -(-len(self.h) // self.up)  # inputs per output (upfirdn pads h to a multiple of up)
         self._skip = (half_len + pre) // self.down  # outputs of the padded filter before the signal's first
         self._next = self._skip  # next output to emit, counted in the padded filter's outputs
-        self._buf = np.zeros((0, n_channels), dtype=self.dtype)
+        self._buf = np.zeros((0, n_channels), dtype=self._sum_dtype)
         self._buf_start = 0  # stream index of _buf[0] (a multiple of down)
         self._n_in = 0
         self._done = False
@@ -162,7 +171,7 @@ class PolyphaseResampler:
             raise RuntimeError("PolyphaseResampler: push after flush")
         block = np.asarray(block)
         if block.shape[0]:
-            self._buf = np.concatenate((self._buf, block.astype(self.dtype, copy=False)), axis=0)
+            self._buf = np.concatenate((self._buf, block.astype(self.dtype, copy=False)), axis=0, dtype=self._sum_dtype)
             self._n_in += block.shape[0]
         # the last output whose newest input has arrived (later ones wait for more input)
         last = ((self._n_in - 1) * self.up) // self.down if self._n_in else -1
@@ -173,17 +182,15 @@ class PolyphaseResampler:
         last = self._skip + -(-self._n_in * self.up // self.down) - 1  # resample_poly's ceil(n up / down)
         # explicit zeros after the end, as upfirdn's zero padding (0 * h adds nothing to a sum)
         pad = max(0, (last * self.down) // self.up - (self._buf_start + self._buf.shape[0]) + 1)
-        self._buf = np.concatenate((self._buf, np.zeros((pad, self.n_channels), dtype=self.dtype)), axis=0)
+        self._buf = np.concatenate((self._buf, np.zeros((pad, self.n_channels), dtype=self._sum_dtype)), axis=0)
         return self._emit(last)
 
     def _emit(self, last: int) -> np.ndarray:
         """Outputs ``_next .. last`` (indices of the padded filter's output over the whole stream)."""
         if last < self._next:
             return np.zeros((0, self.n_channels), dtype=self.dtype)
-        y = sps.upfirdn(self.h, self._buf, self.up, self.down, axis=0)
-        k0 = self._next - self._buf_start * self.up // self.down
-        out = y[k0:k0 + last - self._next + 1]
-        assert out.shape[0] == last - self._next + 1
+        out = np.zeros((last - self._next + 1, self.n_channels), dtype=self._sum_dtype)
+        _polyphase(self._h_trans_flip, self._buf, self.up, self.down, self._next, self._buf_start, out)
         self._next = last + 1
         # keep the inputs from the oldest one the next output uses, from a multiple of down
         oldest = (self._next * self.down) // self.up - self.taps + 1
@@ -192,6 +199,43 @@ class PolyphaseResampler:
             self._buf = self._buf[start - self._buf_start:].copy()
             self._buf_start = start
         return out
+
+
+@njit(cache=True)
+def _polyphase(h_trans_flip, buf, up, down, k0, buf_start, out):
+    """``out[i]`` = output ``k0 + i`` of :func:`scipy.signal.upfirdn` (``h``, ``up``, ``down``) over the whole
+    stream, of which ``buf`` holds the inputs from stream index ``buf_start`` on (every input an output
+    uses that is not before the stream's start, where upfirdn pads zeros).  upfirdn's loop (scipy's
+    ``_upfirdn_apply.pyx``): output k uses phase t = k down mod up of the filter, laid out per phase
+    transposed and flipped (``h_trans_flip``, scipy's ``_pad_h``), against the ``per_phase`` inputs up to
+    x = floor(k down / up), summed from 0, oldest input first; the same sums here, in the same order, so
+    the same bits.  Two channels at a time (independent sums, which the processor overlaps)."""
+    per_phase = h_trans_flip.shape[0] // up
+    n_ch = buf.shape[1]
+    for i in range(out.shape[0]):
+        step = (k0 + i) * down
+        newest = step // up - buf_start
+        lo = newest - per_phase + 1
+        hj = (step % up) * per_phase
+        if lo + buf_start < 0:  # before the stream's start: upfirdn leaves those terms out
+            hj -= lo + buf_start
+            lo = -buf_start
+        c = 0
+        while c + 1 < n_ch:
+            acc0 = out[i, c]
+            acc1 = out[i, c + 1]
+            for m in range(newest - lo + 1):
+                g = h_trans_flip[hj + m]
+                acc0 = acc0 + buf[lo + m, c] * g
+                acc1 = acc1 + buf[lo + m, c + 1] * g
+            out[i, c] = acc0
+            out[i, c + 1] = acc1
+            c += 2
+        if c < n_ch:
+            acc0 = out[i, c]
+            for m in range(newest - lo + 1):
+                acc0 = acc0 + buf[lo + m, c] * h_trans_flip[hj + m]
+            out[i, c] = acc0
 
 
 class SplineResampler:

@@ -66,6 +66,22 @@ def test_the_stage_carries_its_state_across_blocks_bit_for_bit():
     assert np.array_equal(np.vstack(parts), whole)
 
 
+def test_the_compiled_stage_is_lfilter_per_mode_bit_for_bit():
+    """The slow reference: each mode's band-pass by scipy.signal.lfilter on the projection, the responses
+    summed mode after mode as numpy arrays (what the stage computed before its compiled loop)."""
+    x = np.random.default_rng(5).standard_normal((20011, 2)) * 30
+    modes = [Mode(1764.0, 0.072, 0.15, 0.487), Mode(2758.0, 0.025, 0.3, 0.991), Mode(600.0, 0.2, -1.0, 0.0)]
+    for k in (1, 2, 3):
+        ref = 0.052 * x
+        for m in modes[:k]:
+            b, a = sps.iirpeak(m.frequency_hz, 1.0 / (2.0 * m.damping_ratio), fs=FS_INT)
+            r = sps.lfilter(b, a, x[:, 0] * m.gain_x + x[:, 1] * m.gain_y)
+            ref += r[:, None] * np.array([m.gain_x, m.gain_y])[None, :]
+        stage = StructuralModes(modes[:k], 0.052, FS_INT)
+        got = np.vstack([stage.push(x[:9000]), stage.push(x[9000:])])
+        assert got.tobytes() == ref.tobytes()
+
+
 # --- sensor direction and DAQ ----------------------------------------------------------------------
 
 def test_the_sensor_projection_swaps_x_and_y_between_0_and_90_degrees():

@@ -58,8 +58,9 @@ _WINDOW_MARGIN = 1e-9  # relative and absolute (rad) safety margin of the defect
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
-def _rotate(s, c, delta):
-    """(sin, cos) of a + delta from (sin a, cos a), delta small (|delta| < 0.01 rad: Taylor to delta^6)."""
+def rotate(s, c, delta):
+    """(sin, cos) of a + delta from (sin a, cos a), delta small (|delta| < 0.01 rad: Taylor to delta^6, whose
+    remainder is below 3e-21); the phasors of this kernel and of :mod:`generator.physics.rotor`."""
     d2 = delta * delta
     sd = delta * (1.0 - d2 * _INV6 * (1.0 - d2 * _INV20))
     cd = 1.0 - d2 * 0.5 * (1.0 - d2 * _INV12 * (1.0 - d2 * _INV30))
@@ -304,7 +305,7 @@ def _cage_trig(sin_c, cos_c, cage, hs, cage_ratio, shaft_angle):
     increment, resynchronised with exact values every ``_RESYNC`` half-steps."""
     if hs % _RESYNC == 0:
         return math.sin(cage), math.cos(cage)
-    return _rotate(sin_c, cos_c, cage - cage_ratio * shaft_angle[hs - 1])
+    return rotate(sin_c, cos_c, cage - cage_ratio * shaft_angle[hs - 1])
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
+from .general import rotate
 
 
 @dataclass(frozen=True)
@@ -72,15 +73,6 @@ class RotorForces:
 PHASOR_RESYNC = 1024  # half-steps between exact sin/cos (a kernel block starts on a multiple of this)
 
 
-@njit(inline="always")
-def _turn(s, c, d):
-    """(sin, cos) of a + d from those of a, |d| small (Taylor to d^8: errs by < 1e-17 for |d| < 0.01)."""
-    d2 = d * d
-    sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
-    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
-    return s * cd + c * sd, c * cd - s * sd
-
-
 @njit(cache=True)
 def _forces(t, angle, speed, first, unb, p_u, f1, p_1, f2, p_2, f_em, n_em, ratio, w_em, out):
     """The forces of :meth:`RotorForces.force` into ``out`` (a loop, one rotation per half-step)."""
@@ -93,8 +85,8 @@ def _forces(t, angle, speed, first, unb, p_u, f1, p_1, f2, p_2, f_em, n_em, rati
             s, c = math.sin(angle[i]), math.cos(angle[i])
             se, ce = math.sin(w_em * t[i]), math.cos(w_em * t[i])
         else:
-            s, c = _turn(s, c, d)
-            se, ce = _turn(se, ce, de)
+            s, c = rotate(s, c, d)
+            se, ce = rotate(se, ce, de)
         a = unb * speed[i] * speed[i]
         # direction theta + p: (sin, cos)(theta + p) = (s cos p + c sin p, c cos p - s sin p)
         fx = a * (s * cu + c * su) + f1 * (s * c1 + c * s1)

@@ -19,6 +19,12 @@ Stage contract (shared with the streaming resampler of :mod:`generator.sensor`):
 (n, 2) block of consecutive samples (x, y) and returns the (n, 2) output for it (the filter's state is
 carried from block to block, so any split of a signal gives the same output bit for bit);
 ``flush()`` returns what is left (nothing: an IIR stage has no delay).
+
+Speed: the modes run in one compiled loop over the samples (:func:`_modes`), each mode's biquad in
+:func:`scipy.signal.lfilter`'s transposed direct form II with its operations in lfilter's order and the
+output summed mode after mode as the numpy expression ``direct_gain a + sum_k g_k r_k`` would, so the
+stage gives lfilter's numbers bit for bit (``tests/test_machine.py`` checks it) at a fraction of its
+cost (one pass over the block instead of a pass per mode and per numpy temporary).
 """
 
 from __future__ import annotations
@@ -27,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal as sps
+
+from ._jit import njit
 
 N_MODES = 3  # structure.mode1..mode3 in the registry
 
@@ -54,6 +62,29 @@ def mode_filter(mode: Mode, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return sps.iirpeak(mode.frequency_hz, 1.0 / (2.0 * mode.damping_ratio), fs=fs_hz)
 
 
+@njit(cache=True)
+def _modes(block, direct_gain, shapes, b, a, state, out):
+    """``out = direct_gain block + sum_k shapes[k] r_k``, ``r_k`` the biquad (b[k], a[k]; a[k, 0] = 1) of
+    ``block @ shapes[k]`` from the state ``state[k]`` (updated), as lfilter's transposed direct form II:
+    y = z0 + b0 u, z0 = z1 + u b1 - y a1, z1 = u b2 - y a2."""
+    for i in range(block.shape[0]):
+        ax = block[i, 0]
+        ay = block[i, 1]
+        ox = direct_gain * ax
+        oy = direct_gain * ay
+        for k in range(shapes.shape[0]):
+            gx = shapes[k, 0]
+            gy = shapes[k, 1]
+            u = ax * gx + ay * gy
+            y = state[k, 0] + b[k, 0] * u
+            state[k, 0] = state[k, 1] + u * b[k, 1] - y * a[k, 1]
+            state[k, 1] = u * b[k, 2] - y * a[k, 2]
+            ox += y * gx
+            oy += y * gy
+        out[i, 0] = ox
+        out[i, 1] = oy
+
+
 class StructuralModes:
     """The stage ``s = direct_gain a + sum_k g_k B_k (g_k . a)`` over (n, 2) blocks (see the module docstring)."""
 
@@ -64,19 +95,18 @@ class StructuralModes:
         self.direct_gain = float(direct_gain)
         self._shapes = [np.array([m.gain_x, m.gain_y], dtype=float) for m in modes]
         self._filters = [mode_filter(m, fs_hz) for m in modes]
-        self._state = [np.zeros(2) for _ in modes]
+        # lfilter's normalisation (b / a0, a / a0) once; rows per mode
+        self._b = np.array([b / a[0] for b, a in self._filters], dtype=float).reshape(len(modes), 3)
+        self._a = np.array([a / a[0] for b, a in self._filters], dtype=float).reshape(len(modes), 3)
+        self._g = np.array(self._shapes, dtype=float).reshape(len(modes), 2)
+        self._state = np.zeros((len(modes), 2))
 
     def push(self, block: np.ndarray) -> np.ndarray:
         block = np.asarray(block, dtype=float)
         if block.ndim != 2 or block.shape[1] != 2:
             raise ValueError(f"expected an (n, 2) block, got shape {block.shape}")
-        out = self.direct_gain * block
-        if len(block) == 0:  # lfilter would not hand its state back unchanged
-            return out
-        for k, (g, (b, a)) in enumerate(zip(self._shapes, self._filters)):
-            # the projection written out (a BLAS product may round differently with the block's length)
-            r, self._state[k] = sps.lfilter(b, a, block[:, 0] * g[0] + block[:, 1] * g[1], zi=self._state[k])
-            out += r[:, None] * g[None, :]
+        out = np.empty(block.shape)
+        _modes(block, self.direct_gain, self._g, self._b, self._a, self._state, out)
         return out
 
     def flush(self) -> np.ndarray:
