@@ -428,7 +428,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
     log(f"training ({config.recipe} recipe, {config.members} model{'s' if config.members > 1 else ''}) on "
         f"{len(train_records)} records ({what}: " + ", ".join(f"{c} {n}" for c, n in zip(ds.classes, counts))
         + f"), validating on {len(parts['val'])} records ({len(val_idx)} windows); window {ds.window} at "
-        f"{ds.fs_hz:g} Hz, channels {','.join(ds.channels)}, transform {ds.transform.describe()}, augmentation "
+        f"{ds.fs_hz:g} Hz, channels {','.join(ds.channels)}, transform {ds.transform.chain}, augmentation "
         f"{config.augment_kind}")
     arch = dict(arch_for(len(channels), len(ds.classes), ds.out_length), coord=bool(config.coord))
     weights = class_weight_tensor(targets, len(ds.classes), config.class_weights)

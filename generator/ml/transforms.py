@@ -228,7 +228,9 @@ class Compose:
     def spectral(self) -> bool:
         return any(isinstance(t, (OrderSpectrum, EnvelopeSpectrum, BandEnvelopeOrder)) for t in self.transforms)
 
-    def describe(self) -> str:
+    @property
+    def chain(self) -> str:
+        """The chain string that :func:`from_spec` reads (``"envelope,normalize"``; ``"none"`` when empty)."""
         return ",".join(t.name for t in self.transforms) or "none"
 
 
