@@ -405,9 +405,6 @@ def ball_track(model: KernelSetup, last_shaft_angle: float) -> np.ndarray:
     return np.column_stack([np.arcsin(scale * math.sin(balls[0]["half"])), scale])
 
 
-_NO_FORCE = np.zeros((0, 2))  # no external force on the inner ring (the general kernel adds 0.0)
-
-
 class KernelRun:
     """One integration of ``model`` from its static state at t = 0, advanced block by block.
 
@@ -428,6 +425,7 @@ class KernelRun:
             angle0, speed0 = shaft_motion(model.cfg, 0, model.dt)
             self._ws = general.init_general(model.state0_general, model.p, model.dfx, angle0[0], speed0[0],
                                             model.bearing.n_balls, slip_walk(model, last), ball_track(model, last))
+            self._rotor = model.rotor.kernel_params()  # the rotor's forces, computed in the kernel
 
     def advance(self, out: np.ndarray) -> None:
         """Integrate the next ``len(out)`` steps into ``out`` (rows; C-contiguous): all ``columns``, or,
@@ -445,10 +443,7 @@ class KernelRun:
                 m.ball_radius, m.race_radius, m.delta_o, m.f_impact, m.eta, m.runaway_m, out)
         else:
             angles, speeds = shaft_motion(m.cfg, 2 * (first + nb), m.dt, first=2 * first)
-            ext = _NO_FORCE
-            if m.rotor.is_on:
-                ext = m.rotor.force(np.arange(2 * first, 2 * (first + nb) + 1) * (0.5 * m.dt), angles, speeds, 2 * first)
-            status, done = general.integrate_general(self._ws, first, nb, m.dt, angles, speeds, ext,
+            status, done = general.integrate_general(self._ws, first, nb, m.dt, angles, speeds, self._rotor,
                                                      m.bearing.n_balls, m.housing, out)
         if status != STATUS_OK:
             _raise_unstable(m, status, done)

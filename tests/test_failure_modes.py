@@ -204,9 +204,9 @@ def wait_for(predicate, timeout_s: float) -> bool:
     return predicate()
 
 
-def start_sweep(cfg: Path, out: Path) -> subprocess.Popen:
+def start_sweep(cfg: Path, out: Path, *extra: str) -> subprocess.Popen:
     proc = subprocess.Popen([sys.executable, "-m", "generator", "sweep", str(cfg), "--out", str(out), "--quiet",
-                             "--jobs", "2"], cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
+                             "--jobs", "2", *extra], cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     if not wait_for(lambda: len(list(out.glob("shard-*.h5"))) >= 2 or proc.poll() is not None, 120):
         proc.kill()
@@ -225,10 +225,11 @@ def slow_reference(tmp_path_factory) -> tuple[Path, Path]:
 
 @pytest.mark.parametrize("signum, code, line", [(signal.SIGTERM, 143, "faultgen: terminated (SIGTERM)\n"),
                                                 (signal.SIGINT, 130, "faultgen: interrupted\n")])
-def test_sigterm_or_ctrl_c_stops_the_sweep_and_its_workers(signum, code, line, slow_reference, tmp_path):
+@pytest.mark.parametrize("backend", ["fork", "loky"])
+def test_sigterm_or_ctrl_c_stops_the_sweep_and_its_workers(backend, signum, code, line, slow_reference, tmp_path):
     cfg, ref = slow_reference
     out = tmp_path / "corpus"
-    proc = start_sweep(cfg, out)
+    proc = start_sweep(cfg, out, "--backend", backend)
     os.kill(proc.pid, signum)  # the driver only, as a batch scheduler or `kill` does
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code and err == line
@@ -238,10 +239,11 @@ def test_sigterm_or_ctrl_c_stops_the_sweep_and_its_workers(signum, code, line, s
     assert_resumes_to_reference(cfg, out, ref, "--jobs", "2")
 
 
-def test_workers_of_a_killed_driver_exit_and_release_the_folder(slow_reference, tmp_path):
+@pytest.mark.parametrize("backend", ["fork", "loky"])
+def test_workers_of_a_killed_driver_exit_and_release_the_folder(backend, slow_reference, tmp_path):
     cfg, ref = slow_reference
     out = tmp_path / "corpus"
-    proc = start_sweep(cfg, out)
+    proc = start_sweep(cfg, out, "--backend", backend)
     os.kill(proc.pid, signal.SIGKILL)  # the driver alone: no clean-up of its own
     proc.communicate(timeout=30)
     t0 = time.monotonic()

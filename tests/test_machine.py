@@ -351,6 +351,28 @@ def test_rotor_forces_in_the_kernel_match_the_slow_reference():
     assert np.max(np.abs(fast - slow) / scale) < 1e-9  # ... and the kernel computes them as the reference
 
 
+def test_the_rotor_force_phasors_match_exact_sines_across_resynchronisations():
+    """rotor.forces (the kernel's phasors_at and force_at, as an array) against the slow reference's exact
+    sin/cos at every half-step of two PHASOR_RESYNC periods, a speed fluctuation and 3 EM harmonics:
+    within 1e-12 of the largest force."""
+    from generator.physics import rotor
+
+    cfg = load_config("cwru_ball", *OFF, "rotor.unbalance_g_mm=3000", "rotor.unbalance_phase_deg=40",
+                      "rotor.runout_1x_n=30", "rotor.runout_1x_phase_deg=-70", "rotor.misalignment_2x_n=25",
+                      "rotor.misalignment_2x_phase_deg=15", "motor.em_force_n=40", "motor.em_harmonics=3",
+                      "operating.speed_profile=sine", "operating.fluctuation_percent=5",
+                      "operating.fluctuation_hz=20")
+    model = simulate.prepare(cfg)
+    base, n = 4 * rotor.PHASOR_RESYNC, 2 * rotor.PHASOR_RESYNC + 77
+    angle, speed = simulate.shaft_motion(cfg, base + n - 1, model.dt, first=base)
+    got = np.empty((n, 2))
+    rotor.forces(angle, speed, base, 0.5 * model.dt, model.rotor.kernel_params(), got)
+    c = naive_general.constants(model)
+    t = (base + np.arange(n)) * (0.5 * model.dt)
+    ref = np.array([naive_general.rotor_force(t[k], angle[k], speed[k], c) for k in range(n)])
+    assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
+
+
 def test_the_sensor_direction_in_a_record():
     base = OFF + ("signal.duration_s=0.05", "model.settle_s=0.05")
     plain = simulate.simulate(load_config("cwru_outer_race", *base))

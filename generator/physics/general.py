@@ -32,6 +32,8 @@ import numpy as np
 
 from ._jit import njit
 from .excitation import defect_profile as profile  # the one pit profile, inlined here
+from .phasor import rotate
+from . import rotor
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -52,19 +54,8 @@ N_DEFECT_COLS = 11
 
 _FAST = {"contract"}  # fused multiply-adds allowed, nothing else (see integrate_general)
 _RESYNC = 1024
-_INV6, _INV12, _INV20, _INV30 = 1.0 / 6.0, 1.0 / 12.0, 1.0 / 20.0, 1.0 / 30.0  # no division in the loop
 _INV_TWO_PI = 1.0 / (2.0 * math.pi)
 _WINDOW_MARGIN = 1e-9  # relative and absolute (rad) safety margin of the defect-window skip
-
-
-@njit(inline="always", error_model="numpy", fastmath=_FAST)
-def rotate(s, c, delta):
-    """(sin, cos) of a + delta from (sin a, cos a), delta small (|delta| < 0.01 rad: Taylor to delta^6, whose
-    remainder is below 3e-21); the phasors of this kernel and of :mod:`generator.physics.rotor`."""
-    d2 = delta * delta
-    sd = delta * (1.0 - d2 * _INV6 * (1.0 - d2 * _INV20))
-    cd = 1.0 - d2 * 0.5 * (1.0 - d2 * _INV12 * (1.0 - d2 * _INV30))
-    return s * cd + c * sd, c * cd - s * sd
 
 
 @njit(inline="always", error_model="numpy", fastmath=_FAST)
@@ -473,14 +464,15 @@ def init_general(state0, p, dfx, shaft_angle0, shaft_speed0, n, walk, track):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def integrate_general(ws, first, n_steps, dt, shaft_angle, shaft_speed, ext, n, housing, out):
+def integrate_general(ws, first, n_steps, dt, shaft_angle, shaft_speed, rp, n, housing, out):
     """RK4 steps ``first .. first + n_steps - 1`` of the run whose workspace ``ws`` (from
     :func:`init_general`, updated in place) holds the state after step ``first - 1``.
 
     ``shaft_angle``, ``shaft_speed``: (2 n_steps + 1,) shaft angle and speed at the half-steps
-    2 first .. 2 (first + n_steps) of the run.  ``ext``: (2 n_steps + 1, 2) the external force (x, y, N) on
-    the inner ring at the same half-steps (the rotor's and the motor's, :mod:`generator.physics.rotor`),
-    or no rows for none (then 0.0 is added: the same bits as without the term).  ``first`` must be a multiple of :data:`BLOCK_QUANTUM`
+    2 first .. 2 (first + n_steps) of the run.  ``rp``: the constants of the rotor's and the motor's force
+    on the inner ring (:meth:`generator.physics.rotor.RotorForces.kernel_params`), computed at every
+    half-step from the shaft angle and speed (:func:`generator.physics.rotor.phasors_at`, ``force_at``),
+    or no entries for none (then 0.0 is added: the same bits as without the term).  ``first`` must be a multiple of :data:`BLOCK_QUANTUM`
     (the exact resynchronisations of the cage's sin/cos fall on half-steps that are multiples of
     ``_RESYNC``, counted from the block's start).  Successive calls, each starting where the previous
     one stopped, compute bit for bit what one call over the whole run computes: everything a step needs
@@ -528,12 +520,23 @@ def integrate_general(ws, first, n_steps, dt, shaft_angle, shaft_speed, ext, n, 
     runaway2 = p[P_RUNAWAY] * p[P_RUNAWAY]
     sqrt_law = p[P_EXP] == 1.5  # other contact exponents take the full step throughout
     sensor_only = out.shape[1] == 2
-    has_ext = ext.shape[0] > 0
+    has_ext = rp.shape[0] > 0
     exa = eya = exb = eyb = exc = eyc = 0.0
+    ps = pc = pse = pce = 0.0  # sin, cos of the shaft angle and of the line phase at the last half-step
+    base = 2 * first  # the block's first half-step in the run (a multiple of rotor.PHASOR_RESYNC)
+    half_dt = 0.5 * dt
+    w_em = rp[rotor.R_W_EM] if has_ext else 0.0
+    if has_ext:  # level a of the first step
+        ps, pc, pse, pce = rotor.phasors_at(0, ps, pc, pse, pce, shaft_angle, base, half_dt, w_em)
+        exc, eyc = rotor.force_at(ps, pc, pce, shaft_speed[0], rp)
     for i in range(n_steps):
         hs = 2 * i + 1
         if has_ext:
-            exa, eya, exb, eyb, exc, eyc = ext[hs - 1, 0], ext[hs - 1, 1], ext[hs, 0], ext[hs, 1], ext[hs + 1, 0], ext[hs + 1, 1]
+            exa, eya = exc, eyc
+            ps, pc, pse, pce = rotor.phasors_at(hs, ps, pc, pse, pce, shaft_angle, base, half_dt, w_em)
+            exb, eyb = rotor.force_at(ps, pc, pce, shaft_speed[hs], rp)
+            ps, pc, pse, pce = rotor.phasors_at(hs + 1, ps, pc, pse, pce, shaft_angle, base, half_dt, w_em)
+            exc, eyc = rotor.force_at(ps, pc, pce, shaft_speed[hs + 1], rp)
         if shaft_angle[hs + 1] < clear_until:
             # level a's excitation is zero too (the last full step found every ball clear of the pits)
             sinb, cosb = _cage_trig(sina, cosa, cage_ratio * shaft_angle[hs], hs, cage_ratio, shaft_angle)

@@ -1,8 +1,9 @@
 """Rotor and motor forces on the inner ring: unbalance, runout / misalignment, electromagnetic pull.
 
-Forces in newtons at given times, shaft angles and speeds (the general kernel takes them at every
-half-step beside the shaft angle).  Directions as the kernel's ball angles: an angle a from the load
-direction +y towards +x is the unit vector (sin a, cos a); the shaft turns towards +a.
+Forces in newtons, computed by the general kernel at every half-step from the shaft angle and speed it
+integrates with (:func:`phasors_at`, :func:`force_at`, inlined there: no per-block force array) and, as
+an array, by :func:`forces`.  Directions as the kernel's ball angles: an angle a from the load direction
++y towards +x is the unit vector (sin a, cos a); the shaft turns towards +a.
 
 * unbalance U = m e (``rotor.unbalance_g_mm``): F = U omega(t)^2 along theta_s(t) + p_u, the centripetal
   force of the eccentric mass (the tangential term U omega' of a speed change is left out: below 1e-3 of
@@ -26,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
-from .general import rotate
+from .phasor import rotate
 
 
 @dataclass(frozen=True)
@@ -56,50 +57,77 @@ class RotorForces:
     def is_on(self) -> bool:
         return bool(self.unbalance_kg_m or self.runout_1x_n or self.misalignment_2x_n or self.em_force_n)
 
-    def force(self, t: np.ndarray, shaft_angle: np.ndarray, shaft_speed: np.ndarray, first: int = 0) -> np.ndarray:
-        """(len(t), 2) force (x, y) on the inner ring, N, at the half-steps ``first``, ``first + 1``, ... of a run.
-
-        sin/cos of the shaft angle and of the line phase are not evaluated at every half-step (that cost
-        more than the integration): :func:`_forces` takes exact values at half-steps that are multiples of
-        ``PHASOR_RESYNC`` and small rotations in between, so each value depends only on its own half-step
-        index (blocks of a run give the values of the whole run) and errs by < 1e-12 of the force."""
-        out = np.empty((len(t), 2))
-        _forces(t, shaft_angle, shaft_speed, first, self.unbalance_kg_m, self.unbalance_phase, self.runout_1x_n,
-                self.runout_1x_phase, self.misalignment_2x_n, self.misalignment_2x_phase, self.em_force_n,
-                self.em_harmonics, self.em_harmonic_ratio, 2 * math.pi * 2 * self.line_hz, out)
-        return out
+    def kernel_params(self) -> np.ndarray:
+        """The constants of :func:`force_at` (``R_*`` order), or no entries when every force is off (the
+        general kernel then adds 0.0: the same bits as without the term)."""
+        if not self.is_on:
+            return np.zeros(0)
+        rp = np.empty(N_ROTOR_PARAMS)
+        rp[R_UNB], rp[R_F1], rp[R_F2] = self.unbalance_kg_m, self.runout_1x_n, self.misalignment_2x_n
+        rp[R_CU], rp[R_SU] = math.cos(self.unbalance_phase), math.sin(self.unbalance_phase)
+        rp[R_C1], rp[R_S1] = math.cos(self.runout_1x_phase), math.sin(self.runout_1x_phase)
+        rp[R_C2], rp[R_S2] = math.cos(self.misalignment_2x_phase), math.sin(self.misalignment_2x_phase)
+        rp[R_EM], rp[R_EM_N], rp[R_EM_RATIO] = self.em_force_n, self.em_harmonics, self.em_harmonic_ratio
+        rp[R_W_EM] = 2 * math.pi * 2 * self.line_hz
+        return rp
 
 
 PHASOR_RESYNC = 1024  # half-steps between exact sin/cos (a kernel block starts on a multiple of this)
+PHASOR_MAX_TURN = 0.01  # rad: a larger increment per half-step takes exact values (phasor.rotate's range)
+R_UNB, R_CU, R_SU, R_F1, R_C1, R_S1, R_F2, R_C2, R_S2, R_EM, R_EM_N, R_EM_RATIO, R_W_EM = range(13)
+N_ROTOR_PARAMS = 13
+
+
+@njit(inline="always")
+def phasors_at(k, s, c, se, ce, angle, base, half_dt, w_em):
+    """(sin, cos) of the shaft angle ``angle[k]`` and of the line phase w_em t_k at half-step ``base + k`` of
+    the run (t_k = (base + k) half_dt), from those at half-step ``base + k - 1``.
+
+    sin/cos are not evaluated at every half-step (that cost more than the integration): exact values at
+    half-steps that are multiples of ``PHASOR_RESYNC`` (``base`` is one) and where an increment exceeds
+    ``PHASOR_MAX_TURN``, small rotations (:func:`generator.physics.phasor.rotate`) in between, so each
+    value depends only on its own half-step index (blocks of a run give the values of the whole run) and
+    errs by < 1e-12 of the force."""
+    t = (base + k) * half_dt
+    if k == 0:
+        return math.sin(angle[0]), math.cos(angle[0]), math.sin(w_em * t), math.cos(w_em * t)
+    d = angle[k] - angle[k - 1]
+    de = w_em * (t - (base + k - 1) * half_dt)
+    if (base + k) % PHASOR_RESYNC == 0 or abs(d) > PHASOR_MAX_TURN or abs(de) > PHASOR_MAX_TURN:
+        return math.sin(angle[k]), math.cos(angle[k]), math.sin(w_em * t), math.cos(w_em * t)
+    s, c = rotate(s, c, d)
+    se, ce = rotate(se, ce, de)
+    return s, c, se, ce
+
+
+@njit(inline="always")
+def force_at(s, c, ce, speed, rp):
+    """The force (x, y, N) on the inner ring of the module docstring, from (s, c) = sin, cos of the shaft
+    angle, ce = cos of the line phase, the shaft speed (rad/s) and the constants ``rp`` (kernel_params)."""
+    a = rp[R_UNB] * speed * speed
+    # direction theta + p: (sin, cos)(theta + p) = (s cos p + c sin p, c cos p - s sin p)
+    fx = a * (s * rp[R_CU] + c * rp[R_SU]) + rp[R_F1] * (s * rp[R_C1] + c * rp[R_S1])
+    fy = a * (c * rp[R_CU] - s * rp[R_SU]) + rp[R_F1] * (c * rp[R_C1] - s * rp[R_S1])
+    s2t, c2t = 2.0 * s * c, c * c - s * s  # 2 theta
+    fx += rp[R_F2] * (s2t * rp[R_C2] + c2t * rp[R_S2])
+    fy += rp[R_F2] * (c2t * rp[R_C2] - s2t * rp[R_S2])
+    f_em = rp[R_EM]
+    if f_em != 0.0:
+        ck1, ck = 1.0, ce  # cos(k x) by the Chebyshev recurrence cos((k+1)x) = 2 cos x cos kx - cos((k-1)x)
+        amp = f_em
+        for _ in range(int(rp[R_EM_N])):
+            fy += amp * ck
+            ck1, ck = ck, 2.0 * ce * ck - ck1
+            amp *= rp[R_EM_RATIO]
+    return fx, fy
 
 
 @njit(cache=True)
-def _forces(t, angle, speed, first, unb, p_u, f1, p_1, f2, p_2, f_em, n_em, ratio, w_em, out):
-    """The forces of :meth:`RotorForces.force` into ``out`` (a loop, one rotation per half-step)."""
-    cu, su, c1, s1, c2, s2 = math.cos(p_u), math.sin(p_u), math.cos(p_1), math.sin(p_1), math.cos(p_2), math.sin(p_2)
+def forces(angle, speed, base, half_dt, rp, out):
+    """``out[k]`` = the force at half-step ``base + k`` (``base`` a multiple of ``PHASOR_RESYNC``) of a run
+    whose shaft angle and speed there are ``angle[k]``, ``speed[k]``: what the general kernel adds at its
+    half-steps, as an array (for tests)."""
     s = c = se = ce = 0.0
-    for i in range(t.shape[0]):
-        d = angle[i] - angle[i - 1] if i > 0 else 0.0
-        de = w_em * (t[i] - t[i - 1]) if i > 0 else 0.0
-        if i == 0 or (first + i) % PHASOR_RESYNC == 0 or abs(d) > 0.01 or abs(de) > 0.01:
-            s, c = math.sin(angle[i]), math.cos(angle[i])
-            se, ce = math.sin(w_em * t[i]), math.cos(w_em * t[i])
-        else:
-            s, c = rotate(s, c, d)
-            se, ce = rotate(se, ce, de)
-        a = unb * speed[i] * speed[i]
-        # direction theta + p: (sin, cos)(theta + p) = (s cos p + c sin p, c cos p - s sin p)
-        fx = a * (s * cu + c * su) + f1 * (s * c1 + c * s1)
-        fy = a * (c * cu - s * su) + f1 * (c * c1 - s * s1)
-        s2t, c2t = 2.0 * s * c, c * c - s * s  # 2 theta
-        fx += f2 * (s2t * c2 + c2t * s2)
-        fy += f2 * (c2t * c2 - s2t * s2)
-        if f_em != 0.0:
-            ck1, ck = 1.0, ce  # cos(k x) by the Chebyshev recurrence cos((k+1)x) = 2 cos x cos kx - cos((k-1)x)
-            amp = f_em
-            for _ in range(n_em):
-                fy += amp * ck
-                ck1, ck = ck, 2.0 * ce * ck - ck1
-                amp *= ratio
-        out[i, 0] = fx
-        out[i, 1] = fy
+    for k in range(out.shape[0]):
+        s, c, se, ce = phasors_at(k, s, c, se, ce, angle, base, half_dt, rp[R_W_EM])
+        out[k, 0], out[k, 1] = force_at(s, c, ce, speed[k], rp)

@@ -60,6 +60,22 @@ def _start_fork_worker(driver_pid: int) -> None:
     threading.Thread(target=_watch_driver, args=(driver_pid,), daemon=True, name="faultgen-driver-watch").start()
 
 
+_WATCHED = [False]
+
+
+def _run_shard_watched(task: ShardTask) -> dict:
+    """:func:`run_shard` in a loky worker, which on its first task starts what a forked worker's initializer
+    does (loky has no initializer per worker here): SIGTERM stops it cleanly, and a thread makes it exit
+    within ``PARENT_CHECK_S`` of the death of its parent, the driver.  (Dask workers belong to their cluster,
+    whose own nannies supervise them.)"""
+    if not _WATCHED[0] and threading.current_thread() is threading.main_thread():
+        _WATCHED[0] = True
+        signal.signal(signal.SIGTERM, _stop_worker)
+        threading.Thread(target=_watch_driver, args=(os.getppid(),), daemon=True,
+                         name="faultgen-driver-watch").start()
+    return run_shard(task)
+
+
 def _stop_pool(pool, timeout_s: float = 10.0) -> None:
     """SIGTERM to every worker of a ProcessPoolExecutor, and wait for them (``_processes``: the standard
     library has no public way before Python 3.14's ``terminate_workers``)."""
@@ -128,7 +144,7 @@ def workers(jobs: int, backend: str = DEFAULT_BACKEND, scheduler: str | None = N
 
         def map_loky(tasks):
             map_loky.warmup_s = sum(warm)
-            yield from parallel(delayed(run_shard)(t) for t in tasks)
+            yield from parallel(delayed(_run_shard_watched)(t) for t in tasks)
 
         map_loky.progress = lambda: None
         yield map_loky

@@ -41,6 +41,18 @@ class SweepResult:
 
 
 @contextmanager
+def _removing_temporaries(out: Path):
+    """On the way out (after the workers stopped, whatever the reason), delete the folder's temporary files:
+    a worker stopped by its pool rather than by its own SIGTERM handler (loky kills its workers on an
+    interrupt) cannot.  The folder's lock is still held, so no other writer's temporaries are there."""
+    try:
+        yield
+    finally:
+        for path in temp_files(out):
+            path.unlink(missing_ok=True)
+
+
+@contextmanager
 def _dir_lock(path: Path):
     """An exclusive flock on the corpus folder itself (no lock file left behind; skipped where
     the filesystem has no flock)."""
@@ -130,7 +142,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
             if "bar" in live:
                 _refresh(live, map_tasks.progress())
 
-        with workers(1 if finished else jobs, "loky" if finished else backend, scheduler, tick) as map_tasks:
+        with _removing_temporaries(out), \
+                workers(1 if finished else jobs, "loky" if finished else backend, scheduler, tick) as map_tasks:
             for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
                 path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
             if old is None:
