@@ -152,6 +152,22 @@ def test_index_parsing_faults_name_the_row(tmp_path):
         read_index(tmp_path / "nowhere.csv")
 
 
+def test_a_bearing_cell_may_name_the_corpus_sweep_config(tmp_path):
+    """The geometry written once, in the sweep config: its [static] bearing keys; drawn ones are refused."""
+    from generator.records.index import resolve_bearing
+
+    (tmp_path / "corpus.toml").write_text('name = "c"\n[static]\nbearing.n_balls = 11\nbearing.ball_diameter_mm = 7.0\n'
+                                          'bearing.pitch_diameter_mm = 40.0\nbearing.outer_diameter_mm = 52.0\n'
+                                          '[sweep]\noperating.speed_rpm = {uniform = [1000, 1200]}\n')
+    b = resolve_bearing("corpus.toml", tmp_path, "idx.csv row 2")
+    assert (b.n_balls, b.ball_diameter_mm, b.pitch_diameter_mm, b.outer_diameter_mm) == (11, 7.0, 40.0, 52.0)
+    (tmp_path / "drawn.toml").write_text('[static]\nbearing.n_balls = 11\n[[sweep.cases]]\n'
+                                         'bearing.ball_diameter_mm = [6.0, 7.0]\nrecords = 2\n')
+    with pytest.raises(ConfigError, match=r"^idx.csv row 2: bearing file drawn.toml: its bearing keys vary in "
+                                          r"\[sweep\]: name one bearing"):
+        resolve_bearing("drawn.toml", tmp_path, "idx.csv row 2")
+
+
 def test_source_scales_resamples_and_keeps_extra_columns(tmp_path):
     x = sig(48000, 7)
     np.save(tmp_path / "fast.npy", x)

@@ -104,11 +104,10 @@ def edit_template(path: Path, readme_toml: str) -> None:
     path.write_text(text)
 
 
-def write_rig(folder: Path, header: list[str], speed_range: list[float]) -> list[dict]:
-    """The rig's records, at speeds inside ``speed_range``, and its index (columns: the README's header);
-    returns the rows."""
+def write_rig(folder: Path, header: list[str], speed_range: list[float], bearing: str) -> list[dict]:
+    """The rig's records, at speeds inside ``speed_range``, and its index (columns: the README's header;
+    ``bearing``: the README's bearing cell); returns the rows."""
     folder.mkdir()
-    (folder / "my_bearing.toml").write_text("[bearing]\n" + "".join(f"{k} = {v!r}\n" for k, v in MY_BEARING.items()))
     rows = []
     for name, label, where, fs, seed in RIG:
         rpm = round(speed_range[0] + where * (speed_range[1] - speed_range[0]))
@@ -131,7 +130,7 @@ def write_rig(folder: Path, header: list[str], speed_range: list[float]) -> list
             wavfile.write(folder / name, int(fs), np.round(x / scale).astype(np.int16))
         rows.append({"path": name, "label": label, "fs_hz": f"{fs:g}", "speed_rpm": f"{rpm:g}",
                      "variable": variable, "channel": "housing", "scale": repr(scale), "group": name.split("_")[0],
-                     "bearing": "my_bearing.toml", "n": len(x)})
+                     "bearing": bearing, "n": len(x)})
     write_index(folder / "index.csv", header, rows)
     return rows
 
@@ -185,7 +184,8 @@ def test_the_readme_walkthrough_end_to_end(tmp_path, monkeypatch, capsys):
 
     # the user's records (README step 3: after training), then README step 4
     rig_dir = Path(cmds[3][cmds[3].index("--index") + 1]).parent
-    rows = write_rig(tmp_path / rig_dir, header, dom["speed_rpm"])
+    (bearing,) = {row[header.index("bearing")] for row in csv.reader(csv_block.splitlines()[1:])}
+    rows = write_rig(tmp_path / rig_dir, header, dom["speed_rpm"], bearing)  # bearing: the corpus config
     out, err = run(cmds[3])
     assert "faultgen: warning" not in err  # every rig record lies inside the training domain
 

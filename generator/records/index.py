@@ -13,9 +13,10 @@ Columns (header names; order free):
 ``scale``      optional  factor to m/s^2 (9.80665 for a record in g); empty: 1
 ``group``      optional  what records share a physical specimen (one bearing, one run): splits keep a
                          group together
-``bearing``    optional  a bearing preset name (:data:`generator.bearing.PRESETS`) or a faultgen TOML
-                         file (relative to the index's folder) whose ``[bearing]`` table gives the
-                         geometry; empty: unknown
+``bearing``    optional  a bearing preset name (:data:`generator.bearing.PRESETS`) or a TOML file
+                         (relative to the index's folder): a faultgen config whose ``[bearing]`` table
+                         gives the geometry, or the sweep config of the training corpus (its
+                         ``[static]`` bearing keys); empty: unknown
 =============  ========  ================================================================================
 
 Further columns are kept as per-record metadata (numbers where every row holds a number), for example
@@ -186,7 +187,9 @@ def rebase(rows: Sequence[IndexRow], base: Path) -> list[IndexRow]:
 
 
 def resolve_bearing(spec: str | None, base: Path, where: str = ""):
-    """The :class:`generator.bearing.Bearing` of an index's ``bearing`` cell (None when empty)."""
+    """The :class:`generator.bearing.Bearing` of an index's ``bearing`` cell (None when empty): a preset's
+    name, a faultgen TOML file with a ``[bearing]`` table, or a sweep config (the corpus's own: the bearing
+    keys of its ``[static]`` table)."""
     from ..bearing import PRESETS
     from ..bearing import resolve_bearing as from_config
 
@@ -197,9 +200,15 @@ def resolve_bearing(spec: str | None, base: Path, where: str = ""):
     path = Path(spec) if Path(spec).is_absolute() else base / spec
     if not path.is_file():
         raise ConfigError(f"{where}: bearing {spec!r} is neither a preset ({', '.join(PRESETS)}) nor a file")
-    from ..config import build
+    from ..config import build, read_toml
 
     try:
-        return from_config(build(path))
+        doc = read_toml(path)
+        if "static" in doc or "sweep" in doc:  # a sweep config (the corpus's own): its fixed bearing keys
+            sweep = doc.get("sweep", {})
+            if "bearing" in sweep or any("bearing" in case for case in sweep.get("cases", [])):
+                raise ConfigError("its bearing keys vary in [sweep]: name one bearing (a preset or a [bearing] file)")
+            doc = {"bearing": doc.get("static", {}).get("bearing", {})}
+        return from_config(build(doc))
     except ConfigError as exc:
         raise ConfigError(f"{where}: bearing file {spec}: {exc}") from None
