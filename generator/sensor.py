@@ -147,17 +147,10 @@ class PolyphaseResampler:
         self.up, self.down = up // g, down // g
         self.n_channels = n_channels
         self.dtype = _work_dtype(dtype)
-        max_rate = max(self.up, self.down)
-        half_len = 10 * max_rate
-        h = sps.firwin(2 * half_len + 1, 1.0 / max_rate, window=("kaiser", 5.0)).astype(self.dtype)
-        h *= self.up
+        half_len = 10 * max(self.up, self.down)
         pre = self.down - half_len % self.down
-        self.h = np.concatenate((np.zeros(pre, dtype=self.dtype), h))
-        # upfirdn's layout of the taps: per phase, transposed and flipped (scipy's _pad_h)
-        padded = np.zeros(len(self.h) + (-len(self.h) % self.up), dtype=self.dtype)
-        padded[:len(self.h)] = self.h
-        self._sum_dtype = np.result_type(self.dtype, np.float32)  # what upfirdn sums in (float16: float32)
-        self._h_trans_flip = np.ascontiguousarray(padded.reshape(-1, self.up).T[:, ::-1].ravel(), self._sum_dtype)
+        self.h, self._h_trans_flip = _polyphase_taps(self.up, self.down, self.dtype)
+        self._sum_dtype = self._h_trans_flip.dtype  # what upfirdn sums in (float16: float32)
         self.taps = -(-len(self.h) // self.up)  # inputs per output (upfirdn pads h to a multiple of up)
         self._skip = (half_len + pre) // self.down  # outputs of the padded filter before the signal's first
         self._next = self._skip  # next output to emit, counted in the padded filter's outputs
@@ -199,6 +192,23 @@ class PolyphaseResampler:
             self._buf = self._buf[start - self._buf_start:].copy()
             self._buf_start = start
         return out
+
+
+@lru_cache(maxsize=16)
+def _polyphase_taps(up: int, down: int, dtype: np.dtype) -> tuple[np.ndarray, np.ndarray]:
+    """resample_poly's filter for ``up``/``down`` in ``dtype``, zero-padded in front (see
+    :class:`PolyphaseResampler`), and upfirdn's layout of it (per phase, transposed and flipped: scipy's
+    ``_pad_h``) in the dtype upfirdn sums in; designed once per ratio (read-only arrays)."""
+    max_rate = max(up, down)
+    half_len = 10 * max_rate
+    h = sps.firwin(2 * half_len + 1, 1.0 / max_rate, window=("kaiser", 5.0)).astype(dtype)
+    h *= up
+    h = np.concatenate((np.zeros(down - half_len % down, dtype=dtype), h))
+    padded = np.zeros(len(h) + (-len(h) % up), dtype=dtype)
+    padded[:len(h)] = h
+    flip = np.ascontiguousarray(padded.reshape(-1, up).T[:, ::-1].ravel(), np.result_type(dtype, np.float32))
+    h.flags.writeable = flip.flags.writeable = False
+    return h, flip
 
 
 @njit(cache=True)
