@@ -5,9 +5,8 @@
    (default: a temporary folder; a finished corpus there is reused);
 2. train with the ``sim2real`` recipe through :func:`generator.ml.train.train` (what ``faultgen train``
    runs): a 6-member WDCNN ensemble on the band envelope order spectra (``envorder`` transform) of
-   augmented synthetic windows (:mod:`generator.ml.sim2real`: shaft and line-frequency modulation, other
-   resonances and sources, sensor direction, weak faults, a rotating load, intermittent ball contact), no
-   real record involved;
+   random synthetic windows (the machine around the bearing is in the corpus; the training-time step of
+   :mod:`generator.ml.sim2real` is sensor-agnostic only: a random gain and sign), no real record involved;
 3. evaluate the model file with :func:`generator.ml.evaluate.evaluate_cwru` (what ``faultgen evaluate``
    runs) on every drive-end record in ``--cwru``: the 12 kHz fault records and the normal baseline
    (48 kHz, resampled to 12 kHz), and print window- and record-level (majority vote) recall per speed
@@ -170,7 +169,7 @@ def main(argv=None) -> int:
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                    help="set a training option of the sim2real recipe (a key of generator.ml.options.TrainConfig; "
                    "augmentation options also by their bare name; VALUE in JSON), e.g. --option epochs=16, "
-                   "--option augment.weak=0.3; repeatable")
+                   "--option augment.polarity=0; repeatable")
     args = p.parse_args(argv)
 
     import torch
@@ -215,7 +214,7 @@ def main(argv=None) -> int:
         except ConfigError as exc:
             raise SystemExit(str(exc)) from None
         data = Corpus([corpus])
-        sim = data.in_memory(training_channels(base, data.sources)[0], base.classes)  # read once, for every seed
+        sim = data.in_memory(training_channels(base, data.sources), base.classes)  # read once, for every seed
         timings["load_s"] = time.perf_counter() - t0
         runs = []
         for seed in seeds:

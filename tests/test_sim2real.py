@@ -1,4 +1,4 @@
-"""The sim-to-real pipeline: band envelope order spectra, nuisance augmentation, the ensemble, and a smoke
+"""The sim-to-real pipeline: band envelope order spectra, the sensor-agnostic augmentation, the ensemble, and a smoke
 run of benchmarks/sim2real_cwru.py on a tiny corpus (real CWRU records from ../shared/cwru)."""
 
 from __future__ import annotations
@@ -58,22 +58,32 @@ def test_envorder_is_gain_invariant_and_round_trips_its_spec():
     assert again.needs_speed and again.spectral and tr.out_length(2048, FS) == 128
 
 
-def test_augment_is_seeded_and_keeps_shape():
+def test_augment_is_a_gain_and_a_sign_per_window_and_nothing_else():
     cfg = TrainConfig.preset("sim2real").group("augment")
+    assert set(cfg) == {"kind", "gain", "polarity"}  # no physics left at training time (issue 10)
     rng = np.random.default_rng(1)
-    xy = rng.standard_normal((16, 2, 4096)).astype(np.float32)
-    labels = np.arange(16) % 4
-    args = (xy, np.full(16, 1780.0), np.ones(16), labels)
-    a = S.augment(*args, np.random.default_rng(7), cfg, FS)
-    b = S.augment(*args, np.random.default_rng(7), cfg, FS)
-    c = S.augment(*args, np.random.default_rng(8), cfg, FS)
-    assert a.shape == (16, 1, 4096) and a.dtype == np.float32 and np.isfinite(a).all()
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)
-    # with every nuisance off and no direction mixing the window is the y channel, untouched
-    plain = dict(cfg, mix_directions=False, am_shaft=0, am_line=0, rev_impacts=0, colored=0, spikes=0, emi=0, tones=0,
-                 ball_gate=0, weak=0, rotating_load=0, shaft_comb=0)
-    np.testing.assert_allclose(S.augment(*args, np.random.default_rng(7), plain, FS)[:, 0], xy[:, 1], rtol=1e-6)
+    x = rng.standard_normal((400, 2, 512)).astype(np.float32)
+    a = S.augment(x, np.random.default_rng(7), cfg)
+    assert a.shape == x.shape and a.dtype == np.float32
+    np.testing.assert_array_equal(a, S.augment(x, np.random.default_rng(7), cfg))  # seeded
+    assert not np.array_equal(a, S.augment(x, np.random.default_rng(8), cfg))
+    # one factor per window, shared by its channels and samples: the window's shape is untouched
+    ratio = a / x
+    factor = ratio[:, 0, :1]
+    np.testing.assert_allclose(ratio, np.broadcast_to(factor[:, :, None], ratio.shape), rtol=1e-5)
+    lo, hi = cfg["gain"]
+    g = np.abs(factor[:, 0])
+    assert g.min() >= lo * (1 - 1e-6) and g.max() <= hi * (1 + 1e-6)
+    # log-uniform over [lo, hi]: log g uniform, mean log(lo hi) / 2, standard deviation log(hi / lo) / sqrt(12)
+    assert abs(np.log(g).mean() - np.log(lo * hi) / 2) < 4 * np.log(hi / lo) / np.sqrt(12 * len(g))
+    assert abs(np.log(g).std() - np.log(hi / lo) / np.sqrt(12)) < 0.05
+    # the sign flips with probability polarity (binomial: 4 standard deviations)
+    p = cfg["polarity"]
+    assert abs((factor < 0).mean() - p) < 4 * np.sqrt(p * (1 - p) / len(g))
+    # gain [1, 1] and polarity 0: the windows as they came; polarity 1 with gain [2, 2]: -2 x
+    np.testing.assert_array_equal(S.augment(x, np.random.default_rng(7), dict(cfg, gain=(1.0, 1.0), polarity=0.0)), x)
+    np.testing.assert_allclose(S.augment(x, np.random.default_rng(7), dict(cfg, gain=(2.0, 2.0), polarity=1.0)), -2 * x,
+                               rtol=1e-6)
 
 
 def test_ensemble_averages_member_probabilities():
@@ -185,16 +195,16 @@ def test_faultgen_train_runs_the_sim2real_recipe_by_default(tiny_corpus, tmp_pat
 
     toml = tmp_path / "train.toml"
     toml.write_text("[train]\nepochs = 1\nmembers = 2\nwindow = 2048\nwindows_per_record = 1\n"
-                    "[train.augment]\nweak = 0.3\n")
+                    "[train.augment]\npolarity = 0.3\n")
     out = tmp_path / "m.pt"
     assert main(["train", "--data", str(tiny_corpus), "--out", str(out), "--quiet", "--config", str(toml)]) == 0
     assert "wrote " in capsys.readouterr().out
     ckpt, net = load_checkpoint(out)
     assert ckpt["recipe"] == "sim2real" and ckpt["arch"]["name"] == "ensemble" and len(net.members) == 2
     assert ckpt["channels"] == ["sensor"] and ckpt["transform"] == [T.BandEnvelopeOrder().spec()]
-    assert ckpt["train_config"]["augment.weak"] == 0.3 and ckpt["train_config"]["augment.kind"] == "sim2real"
+    assert ckpt["train_config"]["augment.polarity"] == 0.3 and ckpt["train_config"]["augment.kind"] == "sim2real"
     # the command is the library function: the same config gives the same weights
-    cfg = TrainConfig.preset("sim2real", epochs=1, members=2, window=2048, windows_per_record=1, augment_weak=0.3)
+    cfg = TrainConfig.preset("sim2real", epochs=1, members=2, window=2048, windows_per_record=1, augment_polarity=0.3)
     again = train([tiny_corpus], None, cfg, progress=False, log=lambda m: None)
     for k in ckpt["state_dict"]:
         assert torch.equal(ckpt["state_dict"][k], again["state_dict"][k]), k
@@ -223,6 +233,35 @@ def test_sim2real_recipe_with_validation_and_without_augmentation(tiny_corpus):
     assert 0 <= a["history"][0]["val_accuracy"] <= 1 and a["split"]["val_windows"] > 0
     b = train([tiny_corpus], None, TrainConfig.preset("sim2real", augment_kind="none", **small), progress=False,
               log=quiet)
-    c = train([tiny_corpus], None, TrainConfig.preset("sim2real", **small), progress=False, log=quiet)
     assert b["train_config"]["augment.kind"] == "none" and b["channels"] == ["sensor"]
-    assert any(not torch.equal(b["state_dict"][k], c["state_dict"][k]) for k in b["state_dict"])
+
+
+def test_the_sampler_applies_the_augmentation_to_the_raw_windows_and_none_means_none(tiny_corpus):
+    from generator.ml.train import Corpus, RandomWindows, augmentation
+
+    corpus = Corpus([tiny_corpus])
+    mem = corpus.in_memory(["sensor"], list(CLASSES))
+    rows = np.arange(len(mem))
+
+    def features(**values):
+        cfg = TrainConfig.preset("sim2real", window=1024, windows_per_record=2, transform="none", **values)
+        return RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg, mem)).features(3)
+
+    raw, labels = features(augment_kind="none")
+    aug, labels2 = features()
+    np.testing.assert_array_equal(labels, labels2)
+    # the same windows (the offsets do not depend on the augmentation), each times its gain and sign
+    factor = (aug * raw).sum(-1) / (raw * raw).sum(-1)
+    np.testing.assert_allclose(aug, factor[..., None] * raw, rtol=1e-4, atol=1e-6 * np.abs(raw).max())
+    assert 0.5 <= np.abs(factor).min() and np.abs(factor).max() <= 2.0 and (factor < 0).any() and (factor > 0).any()
+    # none is none: the windows exactly as the corpus holds them
+    rec = np.repeat(rows, 2)
+    for i in range(len(rec)):
+        s = mem.signal[rec[i], 0]
+        assert any(np.array_equal(s[k:k + 1024], raw[i, 0]) for k in np.flatnonzero(s[:len(s) - 1023] == raw[i, 0, 0])), i
+    # the default transform does not see gain and sign (normalised band envelopes): the step is for raw transforms
+    cfg = TrainConfig.preset("sim2real", window=2048, windows_per_record=1)
+    off = TrainConfig.preset("sim2real", window=2048, windows_per_record=1, augment_kind="none")
+    f_on = RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg, mem)).features(0)[0]
+    f_off = RandomWindows(mem, rows, off, T.from_spec(off.transform), augmentation(off, mem)).features(0)[0]
+    np.testing.assert_allclose(f_on, f_off, atol=1e-4)

@@ -250,18 +250,18 @@ def test_recipes_are_presets_of_one_config():
         assert f.metadata["help"] and f.metadata["kind"] in ("int", "float", "bool", "str", "strs", "pair", "transform")
     assert set(s.group("augment")) == {k.split(".", 1)[1] for k in FIELDS if k.startswith("augment.")}
     assert TrainConfig.from_dict(json.loads(json.dumps(s.to_dict()))) == s
-    assert "num_workers" not in s.identity() and "augment.weak" in s.identity()
+    assert "num_workers" not in s.identity() and "augment.gain" in s.identity()
 
 
 def test_toml_table_then_set_then_flags(tmp_path):
     f = tmp_path / "train.toml"
     f.write_text('[train]\nrecipe = "plain"\nepochs = 3\nlr = 0.002\nchannels = ["x"]\n'
-                 '[train.augment]\nweak = 0.25\nweak_ratio = [1.0, 4.0]\n[other]\nignored = 1\n')
+                 '[train.augment]\npolarity = 0.25\ngain = [1.0, 4.0]\n[other]\nignored = 1\n')
     cfg = resolve(None, f)
     assert (cfg.recipe, cfg.epochs, cfg.lr, cfg.channels, cfg.window) == ("plain", 3, 0.002, ["x"], 2048)
-    assert cfg.augment_weak == 0.25 and cfg.augment_weak_ratio == (1.0, 4.0)
-    cfg = resolve(None, f, ["epochs=5", "augment.weak=0.5"], {"epochs": (7, "--epochs 7")})
-    assert cfg.epochs == 7 and cfg.augment_weak == 0.5  # flags over --set over the file
+    assert cfg.augment_polarity == 0.25 and cfg.augment_gain == (1.0, 4.0)
+    cfg = resolve(None, f, ["epochs=5", "augment.polarity=0.5"], {"epochs": (7, "--epochs 7")})
+    assert cfg.epochs == 7 and cfg.augment_polarity == 0.5  # flags over --set over the file
     f.write_text(f.read_text().replace('channels = ["x"]\n', ""))
     cfg = resolve("sim2real", f)  # --recipe over the file's recipe; the file's values still apply
     assert cfg.recipe == "sim2real" and cfg.members == 6 and cfg.epochs == 3 and cfg.window == 4096
@@ -273,7 +273,7 @@ def test_toml_table_then_set_then_flags(tmp_path):
     ("[train]\nepoch = 3\n", "train.toml: train.epoch = 3: unknown training option (did you mean epochs?)"),
     ("[train]\nwindows = \"sliding\"\n", "train.windows = 'sliding': must be 'grid' or 'random'"),
     ("[train]\nrecipe = \"fancy\"\n", "train.recipe = 'fancy': unknown recipe (use sim2real or plain)"),
-    ("[train.augment]\nweak = 2.0\n", "train.augment.weak = 2.0: must be in [0, 1]"),
+    ("[train.augment]\npolarity = 2.0\n", "train.augment.polarity = 2.0: must be in [0, 1]"),
     ("[train]\nval_fraction = 1.0\n", "train.val_fraction = 1.0: must be in [0, 1)"),
     ("[train]\ncoord = 1\n", "train.coord = 1: must be true or false"),
     ("[train]\ntransform = \"wavelet\"\n", "train.transform = 'wavelet': transform 'wavelet': unknown"),
@@ -291,16 +291,14 @@ def test_bad_flags_and_sets_are_one_line_errors(tmp_path, shard, capsys):
     tr = ["train", "--data", str(shard), "--out", str(tmp_path / "m.pt"), "--quiet"]
     _one_line_error(capsys, main(tr + ["--lr", "0"]), "--lr 0.0: must be > 0")
     _one_line_error(capsys, main(tr + ["--members", "0"]), "--members 0: must be at least 1")
-    _one_line_error(capsys, main(tr + ["--set", "augment.weak_ratio=[3]"]),
-                    "--set augment.weak_ratio=[3]: must be two numbers [low, high]")
-    _one_line_error(capsys, main(tr + ["--set", "augment.weak_ratio=[5, 1]"]), "augment.weak_ratio = [5.0, 1.0]: low is above high")
-    _one_line_error(capsys, main(tr + ["--set", "augment.wek=0.3"]), "--set augment.wek=0.3: unknown training option "
-                    "(did you mean augment.weak?)")
+    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[3]"]),
+                    "--set augment.gain=[3]: must be two numbers [low, high]")
+    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[5, 1]"]), "augment.gain = [5.0, 1.0]: low is above high")
+    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[0, 1]"]), "--set augment.gain=[0, 1]: must be > 0")
+    _one_line_error(capsys, main(tr + ["--set", "augment.polarty=0.3"]), "--set augment.polarty=0.3: unknown training "
+                    "option (did you mean augment.polarity?)")
+    _one_line_error(capsys, main(tr + ["--set", "augment.kind=physics"]), "--set augment.kind=physics: must be")
     _one_line_error(capsys, main(tr + ["--set", "epochs"]), "--set 'epochs': expected KEY=VALUE")
-    _one_line_error(capsys, main(tr + ["--channel", "x"]), "channels = ['x']: the sim2real augmentation reads the "
-                    "cross and sensor channels (x and y in older corpora)")
-    # the toy shard is no simulated corpus: the augmentation's inputs are missing
-    _one_line_error(capsys, main(tr), "the sim2real augmentation needs a 'noise_rms' column")
     assert not (tmp_path / "m.pt").exists()
 
 

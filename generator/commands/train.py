@@ -32,7 +32,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="TRAIN.toml", help="TOML file with a [train] table of options "
                    "([train.augment] for the augmentation's); flags override it")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
-                   help="set any training option, VALUE in TOML syntax, e.g. --set augment.weak=0.3 (repeatable)")
+                   help="set any training option, VALUE in TOML syntax, e.g. --set augment.polarity=0 (repeatable)")
     opts = p.add_argument_group("training options (default: the recipe's)")
     for key, f in FIELDS.items():
         flag = flag_of(key)

@@ -414,7 +414,7 @@ def source_windows(ckpt: Mapping[str, Any], corpus, seed: int, epoch: int) -> tu
     from .train import RandomWindows, augmentation
 
     cfg = dataclasses.replace(TrainConfig.from_dict(ckpt["train_config"]), seed=seed)
-    read = ("x", "y") if cfg.augment_kind != "none" else tuple(ckpt["channels"])
+    read = tuple(ckpt["channels"])
     memory = corpus.in_memory(read, ckpt["classes"])
     sampler = RandomWindows(memory, np.arange(len(memory)), cfg, T.from_spec(ckpt["transform"]),
                             augmentation(cfg, memory))

@@ -9,8 +9,9 @@ the TOML table ``[train.augment]``, the keys ``augment.NAME`` (attribute ``augme
 A recipe is a named preset of the config:
 
 * ``sim2real`` (the default): what works on real machines when no real record is trained on.  Every
-  record of the corpora in memory, random-offset windows drawn afresh every epoch, the sim-to-real
-  augmentation (:func:`generator.ml.sim2real.augment`), band envelope order spectra
+  record of the corpora in memory, random-offset windows drawn afresh every epoch, a sensor-agnostic
+  augmentation (:func:`generator.ml.sim2real.augment`: gain and sign; the machine around the bearing is
+  simulated in the corpus, not imitated at training time), band envelope order spectra
   (:class:`generator.ml.transforms.BandEnvelopeOrder`), an ensemble of 6 WDCNNs with the order as an
   extra input channel;
 * ``plain``: fixed windows on a grid, no augmentation, one WDCNN on normalised raw windows, 20 % of the
@@ -33,7 +34,7 @@ from typing import Any, Iterable, Mapping
 from ..errors import ConfigError
 from . import CLASSES
 
-RECIPES_HELP = {"sim2real": "random windows, sim-to-real augmentation, band envelope order spectra, "
+RECIPES_HELP = {"sim2real": "random windows, random gain and sign, band envelope order spectra, "
                             "a 6-model ensemble (the default: the best recipe for real machines)",
                 "plain": "grid windows, no augmentation, one WDCNN on normalised windows, 20 % validation"}
 GROUPS = ("augment",)
@@ -82,8 +83,7 @@ class TrainConfig:
                              optional=True)
     windows_per_record: int = opt(4, "int", "random windows per record and epoch", low=1)
     channels: list[str] | None = opt(None, "strs", "signal channels to train on (unset: sensor, else y, else the "
-                                     "first; the sim2real augmentation reads cross and sensor, or x and y)",
-                                     optional=True, flag="--channel")
+                                     "first)", optional=True, flag="--channel")
     transform: Any = opt(_sim2real_transform, "transform", "window transform: normalize, envelope, order, "
                          "envorder, none, a comma chain such as envelope,normalize, or a list of spec tables")
     classes: list[str] = opt(lambda: list(CLASSES), "strs", "class names, in the model's output order", flag="")
@@ -107,37 +107,14 @@ class TrainConfig:
     num_workers: int = opt(0, "int", "DataLoader worker processes (grid windows)", low=0, flag="--workers",
                            execution=True)
     # the augmentation step (generator.ml.sim2real.augment); [train.augment] in TOML, augment.NAME in --set
-    augment_kind: str = opt("sim2real", "str", "the augmentation of every training window: 'sim2real' (what the "
-                            "simulator does not model of a real rig) or 'none'", choices=("sim2real", "none"),
-                            group="augment")
-    augment_mix_directions: bool = opt(True, "bool", "sensor direction: y cos(a) + x sin(a), a uniform in "
-                                       "[0, 2 pi)", group="augment")
-    augment_am_shaft: float = opt(0.8, "float", "max depth of the 1x shaft modulation (2x: half, 3x: a quarter), "
-                                  "p = 0.8", low=0, group="augment")
-    augment_am_line: float = opt(1.0, "float", "max depth of each modulation at k x line_hz, k = 1..6 "
-                                 "(p = 0.15 for k = 1, else 0.3)", low=0, group="augment")
-    augment_line_hz: float = opt(60.0, "float", "mains frequency of the motor's supply (CWRU: 60 Hz)", low=0,
-                                 low_open=True, group="augment")
-    augment_rev_impacts: float = opt(1.0, "float", "max RMS of once-per-rev impacts relative to the signal, "
-                                     "p = 0.4", low=0, group="augment")
-    augment_colored: float = opt(1.0, "float", "max RMS of resonant background noise relative to the signal, "
-                                 "p = 0.7", low=0, group="augment")
-    augment_spikes: float = opt(1.0, "float", "max RMS of random aperiodic impacts relative to the signal, p = 0.4",
-                                low=0, group="augment")
-    augment_emi: float = opt(1.0, "float", "max amplitude of an interference tone (2 kHz to fs/2) modulated at "
-                             "line-frequency harmonics, p = 0.5", low=0, group="augment")
-    augment_tones: float = opt(2.0, "float", "max amplitude of 1x, 2x, 3x tones relative to the signal RMS, "
-                               "p = 0.5 each", low=0, group="augment")
-    augment_ball_gate: float = opt(0.6, "float", "fraction of ball windows with intermittent defect contact",
-                                   low=0, high=1, group="augment")
-    augment_weak: float = opt(0.5, "float", "fraction of fault windows brought to a weak fault-to-background "
-                              "ratio (white floor added)", low=0, high=1, group="augment")
-    augment_weak_ratio: tuple = opt((0.7, 5.0), "pair", "log-uniform range of that ratio (fault RMS / "
-                                    "background RMS), [low, high]", low=0, low_open=True, group="augment")
-    augment_shaft_comb: float = opt(1.0, "float", "max RMS (relative to the signal) of another source modulated "
-                                    "at shaft harmonics 1-12x, p = 0.5", low=0, group="augment")
-    augment_rotating_load: float = opt(0.8, "float", "max depth of the rotating-load modulation of ball windows "
-                                       "at (1 - FTF) x shaft, p = 0.7", low=0, high=1, group="augment")
+    augment_kind: str = opt("sim2real", "str", "the augmentation of every training window: 'sim2real' (sensor-"
+                            "agnostic: a random gain and sign; the machine is in the corpus) or 'none'",
+                            choices=("sim2real", "none"), group="augment")
+    augment_gain: tuple = opt((0.5, 2.0), "pair", "log-uniform range of the factor each window is multiplied by "
+                              "(a sensor's sensitivity, g or m/s^2), [low, high]; [1, 1]: off", low=0,
+                              low_open=True, group="augment")
+    augment_polarity: float = opt(0.5, "float", "probability that a window's sign is flipped (a sensor mounted "
+                                  "the other way round)", low=0, high=1, group="augment")
 
     # --- presets ----------------------------------------------------------------------------------------
     @classmethod
@@ -153,7 +130,7 @@ class TrainConfig:
 
     # --- keys, values, checks ---------------------------------------------------------------------------
     def set(self, key: str, value: Any, origin: str | None = None) -> None:
-        """Set option ``key`` (``epochs``, ``augment.weak``) after checking ``value``; ``origin`` names the
+        """Set option ``key`` (``epochs``, ``augment.polarity``) after checking ``value``; ``origin`` names the
         option as the user wrote it, for the error message (default ``key = value``)."""
         f = FIELDS.get(key)
         if f is None:
@@ -169,18 +146,14 @@ class TrainConfig:
         """Every value against its declaration, then the rules between options."""
         for key, f in FIELDS.items():
             check_value(f, getattr(self, f.name), f"{key} = {getattr(self, f.name)!r}")
-        lo, hi = self.augment_weak_ratio
+        lo, hi = self.augment_gain
         if lo > hi:
-            raise ConfigError(f"augment.weak_ratio = {list(self.augment_weak_ratio)}: low is above high")
-        if self.augment_kind == "sim2real" and self.channels not in (None, ["sensor"], ["y"]):
-            raise ConfigError(f"channels = {self.channels}: the sim2real augmentation reads the cross and sensor "
-                              "channels (x and y in older corpora) and trains on the sensor's; leave channels unset "
-                              "or set augment.kind = 'none'")
+            raise ConfigError(f"augment.gain = {list(self.augment_gain)}: low is above high")
         if self.augment_kind == "sim2real" and self.windows == "grid":
             raise ConfigError("augment.kind = 'sim2real' needs windows = 'random' (fresh windows every epoch)")
 
     def group(self, name: str) -> dict[str, Any]:
-        """The options of one group without the prefix: ``group("augment")["weak"]``."""
+        """The options of one group without the prefix: ``group("augment")["polarity"]``."""
         return {key.split(".", 1)[1]: getattr(self, f.name) for key, f in FIELDS.items()
                 if f.metadata["group"] == name}
 
@@ -214,7 +187,7 @@ RECIPES: dict[str, dict[str, Any]] = {
 
 
 def key_of(name: str) -> str:
-    """Attribute name -> option key (``augment_weak`` -> ``augment.weak``)."""
+    """Attribute name -> option key (``augment_gain`` -> ``augment.gain``)."""
     for g in GROUPS:
         if name.startswith(g + "_"):
             return f"{g}.{name[len(g) + 1:]}"
@@ -330,7 +303,7 @@ def parse_set(text: str) -> tuple[str, Any]:
 
     key, sep, raw = (s.strip() for s in text.partition("="))
     if not sep or not key:
-        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set augment.weak=0.3")
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set augment.polarity=0.3")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:

@@ -9,8 +9,8 @@ not the loop:
   loaded in batches by :func:`generator.ml.loader.make_loader`, worker processes allowed) or
   :class:`RandomWindows` (every training record in memory, ``windows_per_record`` random-offset windows
   drawn afresh every epoch);
-* the augmentation step (``augment.kind``; :func:`generator.ml.sim2real.augment`), applied by the random
-  sampler to every raw window before the transform;
+* the augmentation step (``augment.kind``; :func:`generator.ml.sim2real.augment`: a random gain and sign,
+  sensor-agnostic), applied by the random sampler to every raw window before the transform;
 * the transform (the model's input, recorded in the model file: evaluation applies the same one);
 * the number of models trained side by side (``members``; averaged as an
   :class:`generator.ml.model.Ensemble`), epochs, optimiser settings, class weights.
@@ -97,8 +97,8 @@ def predict(model: nn.Module, ds: WindowDataset, indices=None, batch_size: int =
 # --- the data ------------------------------------------------------------------------------------------
 class RecordsInMemory:
     """Every record of some sources whose class is one of ``classes``, channels ``channels``, in memory
-    (float32 [records, channels, length], ``length`` the shortest record's), with the metadata the
-    augmentation uses: speed, the simulator's noise floor, the cage order."""
+    (float32 [records, channels, length], ``length`` the shortest record's), with their metadata (the
+    params columns: ``records``)."""
 
     def __init__(self, sources: Sequence, channels: Sequence[str], classes: Sequence[str]):
         ds = WindowDataset(sources, window=1, channels=tuple(channels), classes=classes, other="skip")
@@ -115,12 +115,6 @@ class RecordsInMemory:
         self.labels = ds.records["label"][keep]
         self.records = {k: v[keep] for k, v in ds.records.items()}
         ds.close()
-
-    def column(self, name: str, why: str) -> np.ndarray:
-        if name not in self.records:
-            raise ConfigError(f"{why} needs a {name!r} column in the corpus (a simulated corpus has it; for other "
-                              "records use --recipe plain or --set augment.kind=none)")
-        return np.asarray(self.records[name], dtype=np.float64)
 
     def __len__(self) -> int:
         return len(self.labels)
@@ -231,8 +225,7 @@ class RandomWindows:
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(epoch,)))
         rec = np.repeat(self.records, self.per_record)
         starts = rng.integers(0, mem.length - self.window + 1, len(rec))
-        n_out = 1 if self.augment is not None else mem.signal.shape[1]
-        feats = np.empty((len(rec), n_out, self.transform.out_length(self.window, mem.fs_hz)), dtype=np.float32)
+        feats = np.empty((len(rec), mem.signal.shape[1], self.transform.out_length(self.window, mem.fs_hz)), dtype=np.float32)
         offsets = np.arange(self.window)[None, :]
         for lo in range(0, len(rec), self.chunk):
             r, s0 = rec[lo:lo + self.chunk], starts[lo:lo + self.chunk]
@@ -259,20 +252,15 @@ class RandomWindows:
         self._x = self._y = None
 
 
-def augmentation(config: TrainConfig, memory: RecordsInMemory) -> Callable | None:
-    """The augmentation step of ``config`` as ``f(raw windows [n, channels, length], rows, rng)``, or None."""
+def augmentation(config: TrainConfig, memory: RecordsInMemory | None = None) -> Callable | None:
+    """The augmentation step of ``config`` as ``f(raw windows [n, channels, length], rows, rng)``, or None.
+    It reads nothing of the records but their windows (``memory`` is not needed)."""
     if config.augment_kind == "none":
         return None
     from .sim2real import augment
 
     options = config.group("augment")
-    why = "the sim2real augmentation"
-    speed = memory.column("speed_rpm", why)
-    noise = memory.column("noise_rms", why)
-    ftf_order = memory.column("ftf_hz", why) / memory.column("shaft_hz", why)
-    classes = list(config.classes)
-    return lambda x, rows, rng: augment(x, speed[rows], noise[rows], memory.labels[rows], rng, options,
-                                        memory.fs_hz, ftf_order[rows], classes)
+    return lambda x, rows, rng: augment(x, rng, options)
 
 
 # --- the loop ------------------------------------------------------------------------------------------
@@ -358,31 +346,9 @@ def default_channels(ds_channels: Sequence[str]) -> list[str]:
     return [ds_channels[0]]
 
 
-def sensor_pair(ds_channels: Sequence[str]) -> tuple[str, str] | None:
-    """The (perpendicular, sensor) channels the sim2real augmentation mixes: the simulator's ``("cross",
-    "sensor")`` (:data:`generator.acquisition.SENSOR_CHANNELS`), or ``("x", "y")`` of older corpora."""
-    from ..acquisition import SENSOR_CHANNELS
-
-    for pair in (tuple(SENSOR_CHANNELS), ("x", "y")):
-        if all(c in ds_channels for c in pair):
-            return pair
-    return None
-
-
-def training_channels(config: TrainConfig, sources: Sequence) -> tuple[tuple[str, ...], list[str]]:
-    """(channels the sampler reads, channels of the model's input) for ``config`` on ``sources``."""
-    have = tuple(sources[0].channels)
-    if config.augment_kind == "none":
-        channels = list(config.channels or default_channels(have))
-        return tuple(channels), channels
-    pair = sensor_pair(have)
-    if pair is None:
-        raise ConfigError(f"{sources[0].name}: the sim2real augmentation needs the channels cross and sensor "
-                          f"(or x and y), this has {', '.join(have)}; use --recipe plain or --set augment.kind=none")
-    if config.channels not in (None, [pair[1]]):
-        raise ConfigError(f"channels = {config.channels}: the sim2real augmentation reads {pair[0]} and {pair[1]} and "
-                          f"trains on {pair[1]}; leave channels unset or set augment.kind = 'none'")
-    return pair, [pair[1]]
+def training_channels(config: TrainConfig, sources: Sequence) -> list[str]:
+    """The channels of the model's input (and what the sampler reads) for ``config`` on ``sources``."""
+    return list(config.channels or default_channels(tuple(sources[0].channels)))
 
 
 def train(data, out: str | Path | None, config: TrainConfig, progress: bool = True,
@@ -394,7 +360,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
     config.check()
     corpus = data if isinstance(data, Corpus) else Corpus(data)
     sources = corpus.sources
-    read, channels = training_channels(config, sources)  # the augmentation writes one sensor channel
+    channels = training_channels(config, sources)
     config = dataclasses.replace(config, channels=channels)
     grid = config.windows == "grid"
     ds = WindowDataset(sources, window=config.window, stride=config.stride if grid else config.window,
@@ -415,7 +381,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
                  "train_windows": int(len(train_idx)), "val_windows": int(len(val_idx))}
         what = f"{len(train_idx)} windows"
     else:
-        memory = corpus.in_memory(read, config.classes)
+        memory = corpus.in_memory(channels, config.classes)
         rows = np.flatnonzero(np.isin(memory.record_index, parts["train"]))
         sampler = RandomWindows(memory, rows, config, T.from_spec(config.transform), augmentation(config, memory))
         train_records = memory.record_index[rows]
