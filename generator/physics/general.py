@@ -472,8 +472,8 @@ def integrate_general(ws, first, n_steps, dt, shaft_angle, shaft_speed, rp, n, h
     2 first .. 2 (first + n_steps) of the run.  ``rp``: the constants of the rotor's and the motor's force
     on the inner ring (:meth:`generator.physics.rotor.RotorForces.kernel_params`), computed at every
     half-step from the shaft angle and speed (:func:`generator.physics.rotor.phasors_at`, ``force_at``),
-    or no entries for none (then 0.0 is added: the same bits as without the term).  ``first`` must be a multiple of :data:`BLOCK_QUANTUM`
-    (the exact resynchronisations of the cage's sin/cos fall on half-steps that are multiples of
+    or no entries for none (then 0.0 is added: the same bits as without the term).  ``first`` must be a
+    multiple of :data:`BLOCK_QUANTUM` (the exact resynchronisations of the cage's sin/cos fall on half-steps that are multiples of
     ``_RESYNC``, counted from the block's start).  Successive calls, each starting where the previous
     one stopped, compute bit for bit what one call over the whole run computes: everything a step needs
     from the previous one lives in ``ws``.  Writes ``out[i - first] = (x, y, ax, ay, sx, sy)`` at
