@@ -17,10 +17,18 @@ CONFIG = {"normal": "cwru_normal.toml", "outer_race": "cwru_outer_race.toml",
 BAND = (2000, 4500)  # the resonance band, as an analyst would demodulate
 
 
+# The bearing these physics tests were written for: the shipped configs' bearing before its settings were
+# fitted jointly with the machine to the 1797 rpm records (that fit carries the load zone by a rotating force
+# of ~240 N over a small static load, which the machine-off records below would lack): a 300 N static load,
+# a slight preload, 3 kg on the bearing, the paper's support damping, the 3.4 kHz sensor resonance.
+BEARING = ("operating.radial_load_n=300", "model.clearance_um=-0.3", "model.mass_kg=3.0",
+           "model.damping_ns_per_m=1500", "transfer.resonance_hz=3400", "transfer.resonance_damping_ratio=0.06")
+
+
 def run(cls, *overrides, duration=1.0):
     # the bearing physics of the shipped configs without the machine around it (issue 10's keys at their
     # defaults) and with the white 0.2 m/s^2 sensor floor they had before it
-    cfg = config.load(ROOT / "configs" / CONFIG[cls], [*machine.off_overrides(), "signal.noise_rms=0.2",
+    cfg = config.load(ROOT / "configs" / CONFIG[cls], [*machine.off_overrides(), "signal.noise_rms=0.2", *BEARING,
                                                        f"signal.duration_s={duration}", *overrides])
     return simulate(cfg)
 
@@ -228,8 +236,8 @@ def test_ball_wander_breaks_the_periodic_ball_line():
 
     fr = 1797 / 60
     lines = PRESETS["cwru-6205-2rs"].fault_frequencies(fr)
-    fixed = simulate(config.load(ROOT / "configs" / "cwru_ball.toml", ["signal.duration_s=1"]))
-    wander = simulate(config.load(ROOT / "configs" / "cwru_ball.toml", ["signal.duration_s=1", "fault.ball_wander=2"]))
+    fixed = run("ball")
+    wander = run("ball", "fault.ball_wander=2")
     sig_fixed, snr_fixed = fault_signature(fixed.signal[1].astype(float), 12000.0, fr, lines)
     sig_wander, snr_wander = fault_signature(wander.signal[1].astype(float), 12000.0, fr, lines)
     assert sig_fixed == "ball" and snr_fixed["ball"] > 10
