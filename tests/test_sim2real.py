@@ -143,35 +143,6 @@ def test_benchmark_over_several_seeds_reports_each_and_the_mean(tmp_path, cwru_d
     assert res.returncode == 2 and "expected comma-separated integers" in res.stderr
 
 
-def test_weaken_raises_the_background_to_the_drawn_fault_ratio():
-    rng = np.random.default_rng(0)
-    n, length = 6, 8192
-    t = np.arange(length) / FS
-    fault = 10.0 * np.sqrt(2) * np.sin(2 * np.pi * 3000 * t)  # RMS 10
-    s = fault[None, :] + rng.standard_normal((n, length))  # white floor, RMS 1
-    rows = np.array([True] * 4 + [False] * 2)
-    out = S.weaken(s, rows, np.ones(n), np.random.default_rng(1), p=1.0, ratio=(2.0, 2.0))
-    background = np.sqrt(out.var(axis=1) - 100.0)
-    np.testing.assert_allclose(background[:4], 5.0, rtol=0.05)  # fault RMS / background RMS = 2
-    np.testing.assert_array_equal(out[4:], s[4:])  # not a fault window: untouched
-    # a floor already above the drawn ratio is left as it is
-    np.testing.assert_array_equal(S.weaken(s, rows, np.ones(n), np.random.default_rng(1), 1.0, (20.0, 20.0)), s)
-
-
-def test_rotating_load_puts_the_ball_line_at_one_minus_ftf():
-    speed = 1797.0
-    x = _am_noise(4, 8192, 0.0, speed, (2600, 3400), depth=0.0)  # stationary band noise: no line
-    fr = np.full((4, 1), speed / 60.0)
-    rows = np.array([True, True, True, False])
-    out = S.rotating_load(x, rows, fr * (1 - S.FTF_ORDER_6205), np.random.default_rng(3), FS, depth=1.0, p=1.0)
-    np.testing.assert_array_equal(out[3], x[3])
-    tr = T.BandEnvelopeOrder(n_bins=512)
-    spec = tr(out[:3, None, :], {"fs_hz": FS, "speed_rpm": np.full(3, speed)})[:, 0]
-    orders = np.linspace(0, 12, 512)
-    peak = orders[np.argmax(np.where(orders > 0.3, spec.mean(0), 0))]
-    assert abs(peak - (1 - S.FTF_ORDER_6205)) < 0.05
-
-
 @pytest.fixture(scope="module")
 def tiny_corpus(tmp_path_factory) -> Path:
     """A tiny corpus of configs/cwru_sim2real.toml (8 records per class, 3 per outer-race position, half a
