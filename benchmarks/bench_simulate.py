@@ -11,7 +11,7 @@ Measures, in one run, pinned to one core with one numba thread:
   1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel, as `simulate()` runs it (only the
   two sensor columns are kept at the integration rate; they are resampled to the 12 kHz output
   afterwards) and, for comparison, with all six columns (inner ring x, y, ax, ay as well);
-* the baseline: the same fast paper kernel (``generator.physics.kernel.integrate``, called as the first
+* the baseline: the same fast paper kernel (``generator.physics.paper.integrate``, called as the first
   row calls it) interpreted by Python, with numba's JIT disabled (``NUMBA_DISABLE_JIT=1``, in a child
   process of this benchmark), over a short span (``--python-span``, simulated seconds) scaled to one
   simulated second: what the compilation buys, on the same code and the same numbers (the two runs agree

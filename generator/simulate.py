@@ -25,9 +25,9 @@ from .errors import ConfigError, SimulationError
 from .params import CLASSES, PARAMS, class_of, parse_fault_type
 from . import machine
 from .physics import excitation, general, static, structure
-from .physics import kernel
+from .physics import paper
 from .physics.rotor import RotorForces
-from .physics.kernel import STATUS_NONFINITE, STATUS_OK
+from .physics.paper import STATUS_NONFINITE, STATUS_OK
 from .sensor import Chain, add_noise, background_segment, holds_whole_stream, load_background, resampler
 
 GRAVITY = 9.80665
@@ -62,7 +62,7 @@ class KernelSetup:
     forces of :mod:`generator.physics.rotor`).
 
     The scalar fields up to ``eta`` describe the paper's 2-DOF model with at most one outer-race defect
-    (the fast kernel of :mod:`generator.physics.kernel`); ``p``, ``dfx``, ``housing``, ``slip_sigma``
+    (the fast kernel of :mod:`generator.physics.paper`); ``p``, ``dfx``, ``housing``, ``slip_sigma``
     describe the general model of :mod:`generator.physics.general`.  ``paper_compatible`` says whether
     the fast kernel computes exactly this model.
     """
@@ -419,7 +419,7 @@ class KernelRun:
         self.paper = model.paper_compatible
         self.columns = 4 if self.paper else 6  # x, y, ax, ay (+ sx, sy); the last two are the sensor's
         if self.paper:
-            self._carry = kernel.initial_carry(model.state0)
+            self._carry = paper.initial_carry(model.state0)
         else:
             last = shaft_motion(model.cfg, 2 * n_steps, model.dt, first=2 * n_steps)[0][-1]
             angle0, speed0 = shaft_motion(model.cfg, 0, model.dt)
@@ -437,7 +437,7 @@ class KernelRun:
         if first % general.BLOCK_QUANTUM:
             raise ValueError(f"KernelRun: a block starts at step {first}, not a multiple of {general.BLOCK_QUANTUM}")
         if self.paper:
-            status, done = kernel.integrate(
+            status, done = paper.integrate(
                 self._carry, first, nb, m.dt, m.mass, m.damping, m.k_hertz, m.exponent, m.clearance, m.mu, m.fx,
                 m.fy, m.bearing.n_balls, 0.0, m.cage_rad_s, m.has_defect, m.defect_centre, m.half_angle,
                 m.ball_radius, m.race_radius, m.delta_o, m.f_impact, m.eta, m.runaway_m, out)

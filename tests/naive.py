@@ -1,6 +1,6 @@
 """Slow, obviously-correct reference implementation of the equations of motion (the naive oracle).
 
-Written independently of :mod:`generator.physics.kernel`, in plain Python, one ball at a time, with
+Written independently of :mod:`generator.physics.paper`, in plain Python, one ball at a time, with
 every ball angle evaluated directly with sin/cos at every call (no rotation tricks, no shared stages),
 so that a reader can check it line by line against the paper (Zhang et al. 2024, Eqs. 21-26):
 

@@ -26,7 +26,7 @@ CASES = {
 
 ROUNDING_TOL = 1e-10
 """Kernel against reference: both integrate the same equations with the same RK4 steps, so they differ by
-rounding only (the kernel sums the contact forces in the cage's frame, see generator.physics.kernel).
+rounding only (the kernel sums the contact forces in the cage's frame, see generator.physics.paper).
 Measured over the 4000 steps of these cases: <= 5.2e-13 (the same scale as moving the start by one ulp);
 1e-10 leaves a factor ~200 for other CPUs and compilers, while any change to the physics (a force term,
 an angle, a step) moves the output by orders of magnitude more."""
@@ -96,8 +96,8 @@ UNJITTED_SCRIPT = """
 import sys
 import numpy as np
 from generator import config, simulate
-from generator.physics import kernel
-assert not hasattr(kernel.integrate, "py_func"), "numba JIT is still active"
+from generator.physics import paper
+assert not hasattr(paper.integrate, "py_func"), "numba JIT is still active"
 cfg = config.load(sys.argv[1], sys.argv[3:])
 np.save(sys.argv[2], simulate.run_kernel(simulate.prepare(cfg), {n})[:, :4])
 """.format(n=UNJITTED_STEPS)
@@ -105,7 +105,7 @@ np.save(sys.argv[2], simulate.run_kernel(simulate.prepare(cfg), {n})[:, :4])
 
 @pytest.mark.parametrize("case", ["outer_race, deformation on", "healthy"])
 def test_kernel_python_source_matches_jitted(case, tmp_path):
-    """NUMBA_DISABLE_JIT=1 runs kernel.py as plain Python (so coverage sees it); it must agree."""
+    """NUMBA_DISABLE_JIT=1 runs paper.py as plain Python (so coverage sees it); it must agree."""
     overrides = ("fault.position_deg=1",) if case != "healthy" else HEALTHY  # a ball crosses at ~17 steps
     out = tmp_path / "unjitted.npy"
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
@@ -115,7 +115,7 @@ def test_kernel_python_source_matches_jitted(case, tmp_path):
     unjitted = np.load(out)
     model = simulate.prepare(load_config("paper_1750rpm", *overrides))
     jitted = simulate.run_kernel(model, UNJITTED_STEPS)[:, :4]
-    # bit for bit: kernel.py is compiled without fastmath, so the machine code performs the Python
+    # bit for bit: paper.py is compiled without fastmath, so the machine code performs the Python
     # source's IEEE operations in the same order (and the same libm sin/cos); measured identical
     np.testing.assert_array_equal(unjitted, jitted)
     if model.has_defect:

@@ -167,10 +167,10 @@ UNJITTED = """
 import sys
 import numpy as np
 from generator import config
-from generator.physics import general, kernel
+from generator.physics import general, paper
 import generator.simulate
 simulate = sys.modules["generator.simulate"]
-assert not hasattr(kernel.integrate, "py_func") and not hasattr(general.integrate_general, "py_func")
+assert not hasattr(paper.integrate, "py_func") and not hasattr(general.integrate_general, "py_func")
 out = {}
 for name, overrides in (("paper_1750rpm", ["fault.position_deg=1"]), ("cwru_ball", ["model.slip_percent=5"])):
     model = simulate.prepare(config.load(sys.argv[1] + "/" + name + ".toml", overrides))

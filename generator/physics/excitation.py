@@ -2,7 +2,7 @@
 
 All lengths in metres, angles in radians, forces in newtons.  These scalar functions build the kernels'
 constants.  The pit profile :func:`defect_profile` is the one implementation of H: compiled with numba and
-inlined into both kernels (:mod:`generator.physics.kernel` for the paper's outer-race pit,
+inlined into both kernels (:mod:`generator.physics.paper` for the paper's outer-race pit,
 :mod:`generator.physics.general` for every pit), and callable from Python like the others.
 
 Interpretations where the paper is ambiguous (each tested in ``tests/test_excitation.py``):

@@ -1,6 +1,6 @@
 """The general RK4 kernel: every fault class, a housing and sensor resonance, slip and speed profiles.
 
-Beyond the paper's 2-DOF outer-race model (:mod:`generator.physics.kernel`, which this kernel reproduces
+Beyond the paper's 2-DOF outer-race model (:mod:`generator.physics.paper`, which this kernel reproduces
 when every extension is off; ``tests/test_general.py`` checks that) it adds:
 
 * defects of three kinds, any number at once (``kind``: 0 outer race, 1 inner race, 2 ball), each with
