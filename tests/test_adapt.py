@@ -303,6 +303,30 @@ def test_finetune_is_deterministic_and_records_its_shots(model, rig, tmp_path, c
     assert main(["evaluate", "--model", str(tmp_path / "a.pt"), "--index", str(rig / "index.csv")]) == 0
 
 
+def test_a_model_file_with_retired_training_options_still_adapts_and_fine_tunes(model, rig, tmp_path, capsys):
+    """A model file of the version before issue 10 names the training-time physics options: they are left out
+    (one warning line naming them), and the result is what the same model without them gives."""
+    from generator.ml.options import RETIRED, TrainConfig
+
+    ckpt = torch.load(model, map_location="cpu", weights_only=True)
+    old = dict(ckpt, train_config={**ckpt["train_config"], "augment.mix_directions": True, "augment.weak": 0.5})
+    old_path = tmp_path / "old.pt"
+    torch.save(old, old_path)
+    assert {"augment.mix_directions", "augment.weak"} <= RETIRED
+    assert TrainConfig.from_dict(old["train_config"]) == TrainConfig.from_dict(ckpt["train_config"])
+    for path, out in ((model, tmp_path / "new_tuned.pt"), (old_path, tmp_path / "old_tuned.pt")):
+        assert main(["train", "--finetune", str(path), "--index", str(rig / "index.csv"), "--out", str(out),
+                     "--shots", "1", "--epochs", "1", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("faultgen: warning:") == 1 and "augment.mix_directions, augment.weak" in err, err
+    assert f"{old_path}: trained with augmentation options" in err
+    a, _ = load_checkpoint(tmp_path / "new_tuned.pt")
+    b, _ = load_checkpoint(tmp_path / "old_tuned.pt")
+    assert a["weights_sha256"] == b["weights_sha256"]
+    assert _adapt(old_path, rig / "index.csv", tmp_path / "adapted.pt", "--method", "adabn") == 0
+    assert "trained with augmentation options" in capsys.readouterr().err
+
+
 # --- faults ------------------------------------------------------------------------------------------------
 
 def test_bad_inputs_are_one_line_errors(model, rig, tmp_path, capsys):

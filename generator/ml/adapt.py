@@ -81,6 +81,7 @@ import dataclasses
 import io
 import json
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -454,6 +455,18 @@ def _coral(model: nn.Module, target: Target, config: AdaptConfig, ckpt, corpus, 
     return history
 
 
+def warn_retired(ckpt: Mapping[str, Any], model_path) -> None:
+    """One line when the model file names training options this version no longer has
+    (:data:`generator.ml.options.RETIRED`): its source windows are drawn with today's augmentation."""
+    from .options import retired_options
+
+    old = retired_options(ckpt["train_config"])
+    if old:
+        print(f"faultgen: warning: {model_path}: trained with augmentation options this version no longer has "
+              f"({', '.join(old)}: the training-time physics, now in the corpus); its source windows are drawn "
+              "with today's augmentation", file=sys.stderr)
+
+
 def adapt(model_path: str | Path, target_idx: RecordIndex, config: AdaptConfig, out: str | Path | None = None,
           data: Sequence[str | Path] | None = None, log: Callable[[str], None] = print,
           loaded: tuple | None = None) -> dict[str, Any]:
@@ -465,6 +478,7 @@ def adapt(model_path: str | Path, target_idx: RecordIndex, config: AdaptConfig, 
     config.check()
     ckpt, model = loaded or load_checkpoint(model_path)
     check_model_input(ckpt, model_path)
+    warn_retired(ckpt, model_path)
     if any(r.label != UNLABELLED for r in target_idx.rows):  # the rows must come from target_index
         raise ValueError("adapt takes the rows of target_index (labels removed)")
     corpus = source_identity = None
@@ -531,6 +545,7 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
         raise ConfigError(f"--seed {seed}: must be an integer >= 0")
     ckpt, model = load_checkpoint(model_path)
     check_model_input(ckpt, model_path)
+    warn_retired(ckpt, model_path)
     idx = index if isinstance(index, RecordIndex) else read_index(index)
     classes = list(ckpt["classes"])
     for r in idx.rows:

@@ -167,9 +167,12 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> "TrainConfig":
-        """The inverse of :meth:`to_dict` (a model file's ``train_config``)."""
+        """The inverse of :meth:`to_dict` (a model file's ``train_config``).  Options of :data:`RETIRED`
+        (a model file of an earlier version) are left out: see :func:`retired_options`."""
         cfg = cls.preset(doc.get("recipe", "sim2real"))
         for key, value in doc.items():
+            if key in RETIRED:
+                continue
             cfg.set(key, value)
         cfg.check()
         return cfg
@@ -177,6 +180,19 @@ class TrainConfig:
     def identity(self) -> dict[str, Any]:
         """:meth:`to_dict` without the execution options (what the config hash covers)."""
         return {k: v for k, v in self.to_dict().items() if not FIELDS[k].metadata["execution"]}
+
+
+RETIRED = frozenset(f"augment.{name}" for name in (
+    "mix_directions", "am_shaft", "am_line", "line_hz", "rev_impacts", "colored", "spikes", "emi", "tones",
+    "ball_gate", "weak", "weak_ratio", "shaft_comb", "rotating_load"))
+"""Training options that model files written before issue 10 carry and this version no longer has: the
+training-time physics imitations, now in the corpus.  They only shaped the training windows, so such a
+model still evaluates as before; adapting or fine-tuning it draws source windows with today's augmentation."""
+
+
+def retired_options(doc: Mapping[str, Any]) -> list[str]:
+    """The keys of :data:`RETIRED` in a model file's ``train_config``."""
+    return sorted(k for k in doc if k in RETIRED)
 
 
 RECIPES: dict[str, dict[str, Any]] = {
