@@ -66,6 +66,14 @@ def write_toy_shard(path: str | Path, n_per_class: int = 2, length: int = 12000,
                          units, canonical_json(TOY_CONFIG))
 
 
+def write_toy_corpus(directory: str | Path, **shard_options) -> Path:
+    """A finished one-shard corpus in ``directory``: ``shard-00000.h5`` (:func:`write_toy_shard` with
+    ``shard_options``) and its manifest; returns the folder."""
+    directory = Path(directory)
+    write_manifest(directory, [write_toy_shard(directory / "shard-00000.h5", **shard_options)])
+    return directory
+
+
 def write_manifest(directory: str | Path, files: Sequence[str | Path], complete: bool = True,
                    records_planned: int | None = None) -> Path:
     """``directory/manifest.json`` listing ``files`` (shards in ``directory``, in order) as one sweep's

@@ -40,10 +40,7 @@ def one_thread():
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("corpus")
-    f = toy.write_toy_shard(d / "shard-00000.h5", n_per_class=2, length=12000)
-    toy.write_manifest(d, [f])
-    return d
+    return toy.write_toy_corpus(tmp_path_factory.mktemp("corpus"), n_per_class=2, length=12000)
 
 
 @pytest.fixture(scope="module")

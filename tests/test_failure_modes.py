@@ -255,9 +255,7 @@ def test_workers_of_a_killed_driver_exit_and_release_the_folder(backend, slow_re
 
 @pytest.fixture(scope="module")
 def toy_corpus(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("toy")
-    fixtures.write_manifest(d, [fixtures.write_toy_shard(d / "shard-00000.h5", n_per_class=2, length=4096)])
-    return d
+    return fixtures.write_toy_corpus(tmp_path_factory.mktemp("toy"), n_per_class=2, length=4096)
 
 
 def test_sigterm_during_train(toy_corpus, tmp_path):

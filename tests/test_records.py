@@ -226,9 +226,7 @@ def test_window_dataset_reads_an_index_for_training(tmp_path):
 
 @pytest.fixture(scope="module")
 def model(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("toy")
-    f = toy.write_toy_shard(d / "shard-00000.h5", n_per_class=2, length=12000)
-    toy.write_manifest(d, [f])
+    d = toy.write_toy_corpus(tmp_path_factory.mktemp("toy"), n_per_class=2, length=12000)
     out = d / "model.pt"
     assert main(["train", "--recipe", "plain", "--data", str(d), "--out", str(out), "--epochs", "1", "--quiet",
                  "--val-fraction", "0", "--batch-size", "16"]) == 0

@@ -27,10 +27,7 @@ JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "clas
 
 @pytest.fixture(scope="module")
 def shard(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("toy")
-    f = toy.write_toy_shard(d / "shard-00000.h5", n_per_class=2, length=12000)
-    toy.write_manifest(d, [f])
-    return d
+    return toy.write_toy_corpus(tmp_path_factory.mktemp("toy"), n_per_class=2, length=12000)
 
 
 @pytest.fixture(scope="module")
