@@ -52,27 +52,30 @@ def _watch_driver(driver_pid: int) -> None:
     _stop_worker()
 
 
-def _start_fork_worker(driver_pid: int) -> None:
-    """Initializer of a forked worker: Ctrl-C goes to the driver alone (it stops the workers), SIGTERM stops
-    the worker cleanly, and a thread makes it exit within ``PARENT_CHECK_S`` of its driver's death."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _stop_with_driver(driver_pid: int) -> None:
+    """In a worker's main thread: SIGTERM stops the worker cleanly, and a thread makes it exit within
+    ``PARENT_CHECK_S`` of its driver's death."""
     signal.signal(signal.SIGTERM, _stop_worker)
     threading.Thread(target=_watch_driver, args=(driver_pid,), daemon=True, name="faultgen-driver-watch").start()
+
+
+def _start_fork_worker(driver_pid: int) -> None:
+    """Initializer of a forked worker: Ctrl-C goes to the driver alone (it stops the workers), and
+    :func:`_stop_with_driver`."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _stop_with_driver(driver_pid)
 
 
 _WATCHED = [False]
 
 
 def _run_shard_watched(task: ShardTask) -> dict:
-    """:func:`run_shard` in a loky worker, which on its first task starts what a forked worker's initializer
-    does (loky has no initializer per worker here): SIGTERM stops it cleanly, and a thread makes it exit
-    within ``PARENT_CHECK_S`` of the death of its parent, the driver.  (Dask workers belong to their cluster,
+    """:func:`run_shard` in a loky worker, which on its first task does :func:`_stop_with_driver` (loky has
+    no initializer per worker here; the worker's parent is the driver).  (Dask workers belong to their cluster,
     whose own nannies supervise them.)"""
     if not _WATCHED[0] and threading.current_thread() is threading.main_thread():
         _WATCHED[0] = True
-        signal.signal(signal.SIGTERM, _stop_worker)
-        threading.Thread(target=_watch_driver, args=(os.getppid(),), daemon=True,
-                         name="faultgen-driver-watch").start()
+        _stop_with_driver(os.getppid())
     return run_shard(task)
 
 
