@@ -216,7 +216,7 @@ def test_the_sampler_applies_the_augmentation_to_the_raw_windows_and_none_means_
 
     def features(**values):
         cfg = TrainConfig.preset("sim2real", window=1024, windows_per_record=2, transform="none", **values)
-        return RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg, mem)).features(3)
+        return RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg)).features(3)
 
     raw, labels = features(augment_kind="none")
     aug, labels2 = features()
@@ -233,6 +233,6 @@ def test_the_sampler_applies_the_augmentation_to_the_raw_windows_and_none_means_
     # the default transform does not see gain and sign (normalised band envelopes): the step is for raw transforms
     cfg = TrainConfig.preset("sim2real", window=2048, windows_per_record=1)
     off = TrainConfig.preset("sim2real", window=2048, windows_per_record=1, augment_kind="none")
-    f_on = RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg, mem)).features(0)[0]
-    f_off = RandomWindows(mem, rows, off, T.from_spec(off.transform), augmentation(off, mem)).features(0)[0]
+    f_on = RandomWindows(mem, rows, cfg, T.from_spec(cfg.transform), augmentation(cfg)).features(0)[0]
+    f_off = RandomWindows(mem, rows, off, T.from_spec(off.transform), augmentation(off)).features(0)[0]
     np.testing.assert_allclose(f_on, f_off, atol=1e-4)

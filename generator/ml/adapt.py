@@ -418,7 +418,7 @@ def source_windows(ckpt: Mapping[str, Any], corpus, seed: int, epoch: int) -> tu
     read = tuple(ckpt["channels"])
     memory = corpus.in_memory(read, ckpt["classes"])
     sampler = RandomWindows(memory, np.arange(len(memory)), cfg, T.from_spec(ckpt["transform"]),
-                            augmentation(cfg, memory))
+                            augmentation(cfg))
     return sampler.features(epoch)
 
 

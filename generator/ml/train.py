@@ -252,9 +252,9 @@ class RandomWindows:
         self._x = self._y = None
 
 
-def augmentation(config: TrainConfig, memory: RecordsInMemory | None = None) -> Callable | None:
-    """The augmentation step of ``config`` as ``f(raw windows [n, channels, length], rows, rng)``, or None.
-    It reads nothing of the records but their windows (``memory`` is not needed)."""
+def augmentation(config: TrainConfig) -> Callable | None:
+    """The augmentation step of ``config`` as ``f(raw windows [n, channels, length], rows, rng)``, or None
+    (it reads nothing of the records but their windows)."""
     if config.augment_kind == "none":
         return None
     from .sim2real import augment
@@ -383,7 +383,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
     else:
         memory = corpus.in_memory(channels, config.classes)
         rows = np.flatnonzero(np.isin(memory.record_index, parts["train"]))
-        sampler = RandomWindows(memory, rows, config, T.from_spec(config.transform), augmentation(config, memory))
+        sampler = RandomWindows(memory, rows, config, T.from_spec(config.transform), augmentation(config))
         train_records = memory.record_index[rows]
         split = {"train_records": int(len(rows)), "val_records": int(len(parts["val"])),
                  "train_windows_per_epoch": int(len(rows) * config.windows_per_record),
