@@ -104,10 +104,10 @@ class ShapedNoise:
     ``next(m)`` returns the next m samples.  The white noise starts ``len(taps) - 1`` samples before the
     first output, so the output is stationary from its first sample."""
 
-    def __init__(self, taps: np.ndarray, rng: np.random.Generator):
+    def __init__(self, taps: np.ndarray, rng: np.random.Generator, spectra: dict[int, np.ndarray] | None = None):
         self.taps, self.rng = taps, rng
         self.history = rng.standard_normal(len(taps) - 1)
-        self._spectra: dict[int, np.ndarray] = {}
+        self._spectra = {} if spectra is None else spectra  # FFT size -> the taps' spectrum (shareable)
 
     def next(self, m: int) -> np.ndarray:
         from scipy import fft
@@ -202,8 +202,8 @@ class Background:
         self.cfg = cfg
         self.floor = self.emi = self.impacts = self.comb = None
         if cfg["background.floor_rms"] > 0 or cfg["background.band_rms"] > 0:
-            taps = floor_taps(cfg, fs_hz)
-            self.floor = [ShapedNoise(taps, rng("floor", c)) for c in range(channels)]
+            taps, spectra = floor_taps(cfg, fs_hz), {}  # the channels share the filter and its spectra
+            self.floor = [ShapedNoise(taps, rng("floor", c), spectra) for c in range(channels)]
         if cfg["background.emi_rms"] > 0:
             self.emi = [rng("emi", c).uniform(0.0, 2 * math.pi, 2) for c in range(channels)]
         if cfg["background.impact_rate_hz"] > 0 and cfg["background.impact_peak_m_s2"] > 0:
