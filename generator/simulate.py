@@ -51,7 +51,7 @@ WHOLE_STREAM_BYTES_PER_STEP = 200
 
 DERIVED_UNITS = {
     "shaft_hz": "Hz", "ftf_hz": "Hz", "bpfo_hz": "Hz", "bpfi_hz": "Hz", "bsf_hz": "Hz",
-    "delta_o_um": "um", "impact_force_n": "N",
+    "delta_o_um": "um", "impact_force_n": "N", "support_damping_ns_per_m": "N s/m",
 }
 
 
@@ -252,6 +252,14 @@ def _defect_rows(cfg, bearing: Bearing, shaft: float, cage: float) -> list[dict[
     return rows
 
 
+def support_damping(cfg: dict[str, Any], k_static: float) -> float:
+    """The bearing support damping C_b (N s/m): ``model.damping_per_stiffness_s`` times the contact stiffness
+    ``k_static`` (N/m) at the static point when that key is set (Kraemer's rule for rolling bearings,
+    C_b = (0.25 ... 2.5) 1e-5 s x k), else ``model.damping_ns_per_m``."""
+    factor = cfg["model.damping_per_stiffness_s"]
+    return cfg["model.damping_ns_per_m"] if factor is None else factor * k_static
+
+
 def prepare(cfg: dict[str, Any]) -> KernelSetup:
     """Check a resolved config against the physics and build the kernels' constants."""
     bearing = check(cfg)
@@ -282,7 +290,9 @@ def prepare(cfg: dict[str, Any]) -> KernelSetup:
         raise ConfigError("operating.radial_load_n: the bearing carries no load at all (no radial or "
                           "lateral load, gravity off); the ring's position is undefined")
     xy = static.solve(k_hertz, exponent, clearance, mu, fx, fy, bearing.n_balls)
-    omega_n = math.sqrt(static.stiffness(xy, k_hertz, exponent, clearance, mu, bearing.n_balls) / mass)
+    k_static = static.stiffness(xy, k_hertz, exponent, clearance, mu, bearing.n_balls)
+    omega_n = math.sqrt(k_static / mass)
+    damping = support_damping(cfg, k_static)
     dt = cfg["model.dt_s"]
     if omega_n * dt > RK4_STEP_LIMIT:
         raise ConfigError(f"model.dt_s = {dt:g} s is too large to be stable: the contact natural frequency "
@@ -296,7 +306,7 @@ def prepare(cfg: dict[str, Any]) -> KernelSetup:
     housing = cfg["transfer.housing"]
     p = np.zeros(general.N_PARAMS)
     p[general.P_MASS], p[general.P_DAMPING], p[general.P_K], p[general.P_EXP] = (
-        mass, cfg["model.damping_ns_per_m"], k_hertz, exponent)
+        mass, damping, k_hertz, exponent)
     p[general.P_CLEAR], p[general.P_MU], p[general.P_FX], p[general.P_FY] = clearance, mu, fx, fy
     omega_r = 2 * math.pi * cfg["transfer.resonance_hz"]
     p[general.P_MH], p[general.P_KH], p[general.P_CH] = (
@@ -322,7 +332,7 @@ def prepare(cfg: dict[str, Any]) -> KernelSetup:
     rotor = RotorForces.from_config(cfg)
     paper_compatible = (not housing and not rotor.is_on and kinds in ((), ("outer_race",)) and cfg["model.slip_percent"] == 0
                         and cfg["operating.speed_profile"] == "constant" and max_drop < cfg["fault.depth_mm"] * 1e-3)
-    return KernelSetup(cfg=cfg, bearing=bearing, dt=dt, mass=mass, damping=cfg["model.damping_ns_per_m"],
+    return KernelSetup(cfg=cfg, bearing=bearing, dt=dt, mass=mass, damping=damping,
                  k_hertz=k_hertz, exponent=exponent, clearance=clearance, mu=mu, fx=fx, fy=fy,
                  shaft_rad_s=shaft, cage_rad_s=cage, has_defect=has_defect,
                  defect_centre=math.radians(cfg["fault.position_deg"]), half_angle=half_angle,
@@ -572,6 +582,7 @@ def record_params(model: KernelSetup, seed: int) -> dict[str, Any]:
     out.update(model.frequencies)
     out["delta_o_um"] = model.delta_o * 1e6
     out["impact_force_n"] = max((row["fimp"] for row in model.defects), default=0.0)
+    out["support_damping_ns_per_m"] = model.damping
     return out
 
 

@@ -90,6 +90,8 @@ def constants(model) -> SimpleNamespace:
         cage_rad_s=cage_ratio(b, cfg) * omega, ball_radius=r_r, race_radius=r_o,
         has_defect=cfg["fault.type"] == "outer_race", defect_centre=math.radians(cfg["fault.position_deg"]),
         delta_o=contact_deformation_m(b, cfg, "outer"))
+    if cfg["model.damping_per_stiffness_s"] is not None:  # Kraemer's rule: C_b = factor x k at the static point
+        c.damping = cfg["model.damping_per_stiffness_s"] * static_stiffness(model.state0[:2], c)
     c.half_angle = math.asin(size / (2 * r_o))  # Eq. (11)
     c.eta = math.asin((size / 2 + c.delta_o * math.sin(c.half_angle)) / r_r)  # Eq. (12)
     c.f_impact = 0.0
@@ -97,6 +99,21 @@ def constants(model) -> SimpleNamespace:
         c.f_impact = impact_force_eq18(b.ball_mass_kg, c.cage_rad_s, size, r_r, r_o, c.delta_o)
     model.__dict__["_naive_constants"] = c
     return c
+
+
+def static_stiffness(xy, c):
+    """Largest eigenvalue magnitude (N/m) of d(contact force)/d(x, y) at ``xy`` with the balls at cage angle 0,
+    ball by ball: the force K delta^n (sin phi + mu cos phi, cos phi - mu sin phi) of a loaded ball has the
+    gradient n K delta^(n-1) (sin phi, cos phi) along each of its components (no defect)."""
+    jac = np.zeros((2, 2))
+    for j in range(c.n_balls):
+        phi = TWO_PI * j / c.n_balls
+        s, co = math.sin(phi), math.cos(phi)
+        d = xy[0] * s + xy[1] * co - c.clearance
+        if d > 0:
+            kq = c.exponent * c.k_hertz * d ** (c.exponent - 1)
+            jac += kq * np.outer([s + c.mu * co, co - c.mu * s], [s, co])
+    return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
 
 def displacement_excitation(theta, c):

@@ -26,6 +26,9 @@ CASES = {
     "outer+inner+ball, paper friction": ("cwru_outer_race", "fault.type=outer_race+inner_race+ball",
                                          "model.friction_coefficient=0.1", "model.clearance_um=2",
                                          "fault.position_deg=10"),
+    # C_b from Kraemer's rule (model.damping_per_stiffness_s): the reference derives it from its own stiffness
+    "ball+housing, damping from stiffness": ("cwru_ball", "model.damping_per_stiffness_s=2e-5",
+                                             "model.clearance_um=2"),
     # another contact law takes the kernel's full step throughout (the clear step is for n = 1.5)
     "ball, contact exponent 10/9": ("cwru_ball", "model.contact_exponent=1.1111111111111112"),
 }

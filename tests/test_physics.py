@@ -293,3 +293,34 @@ def test_default_damping_orbit_stays_bounded(clearance):
     assert radius.max() < model.clearance + 5e-6  # a few microns of Hertz deflection and pit depth
     first, last = radius[:10000].max(), radius[-10000:].max()
     assert last < 1.05 * first  # not growing
+
+
+# --- support damping from the contact stiffness (Kraemer's rule) ---------------------------------------
+
+@pytest.mark.parametrize("factor", [0.5e-5, 2e-5])
+def test_damping_per_stiffness_gives_the_contact_modes_damping_ratio(factor):
+    """model.damping_per_stiffness_s = f sets C_b = f k (k: the contact stiffness at the static point), so the
+    ring's small free vibration along the load decays with the damping ratio zeta = C_b / (2 sqrt(k m)) =
+    f omega_n / 2 of a linear oscillator.  Measured from the logarithmic decrement of the y displacement's
+    successive peaks after a 1 nm kick from the static point (0.3 % of the static deflection: linear),
+    shaft at 1 rpm (the balls do not move during the decay), no friction; a step of 1e-6 s puts ~140 samples
+    in a period (sampled peaks then lie within 0.03 % of the true ones)."""
+    model = simulate.prepare(load_config("paper_1750rpm", "fault.type=none", "fault.size_mm=0", "operating.speed_rpm=1",
+                                         "model.friction_coefficient=0", "model.clearance_um=0", "model.dt_s=1e-6",
+                                         f"model.damping_per_stiffness_s={factor}"))
+    k = static.stiffness(model.state0[:2], model.k_hertz, model.exponent, model.clearance, model.mu,
+                         model.bearing.n_balls)
+    assert model.damping == pytest.approx(factor * k, rel=1e-12)
+    assert simulate.record_params(model, 0)["support_damping_ns_per_m"] == model.damping  # the record says so
+    omega_n = math.sqrt(k / model.mass)
+    zeta = model.damping / (2 * math.sqrt(k * model.mass))
+    y0 = model.state0_general[1]
+    model.state0_general[1] += 1e-9
+    out = simulate.run_general_kernel(model, int(6 * 2 * math.pi / omega_n / model.dt))
+    dev = out[:, 1] - y0
+    peaks = [i for i in range(1, len(dev) - 1) if dev[i] > dev[i - 1] and dev[i] >= dev[i + 1] and dev[i] > 0]
+    assert len(peaks) >= 3
+    decrement = math.log(dev[peaks[0]] / dev[peaks[1]])
+    measured = decrement / math.sqrt(4 * math.pi**2 + decrement**2)
+    assert measured == pytest.approx(zeta, rel=0.005)
+    assert zeta == pytest.approx(factor * omega_n / 2, rel=1e-12)
