@@ -8,7 +8,8 @@ Measures, in one run, pinned to one core with one numba thread:
   the fast 2-DOF kernel (what `faultgen simulate configs/paper_1750rpm.toml` runs);
 * the same model through the general kernel (for comparison);
 * the richest model: CWRU drive-end bearing with a housing and sensor resonator, a ball defect and
-  1 % slip (configs/cwru_ball.toml), dt = 1e-5 s, general kernel, as `simulate()` runs it (only the
+  1 % slip (configs/cwru_ball.toml), at that config's step (2e-5 s since session 7: converged for the whole
+  machine, tests/test_step_size.py), general kernel, as `simulate()` runs it (only the
   two sensor columns are kept at the integration rate; they are resampled to the 12 kHz output
   afterwards) and, for comparison, with all six columns (inner ring x, y, ax, ay as well);
 * the baseline: the same fast paper kernel (``generator.physics.paper.integrate``, called as the first
@@ -18,8 +19,8 @@ Measures, in one run, pinned to one core with one numba thread:
   bit for bit).  It replaced a solve_ivp baseline on the slow reference of tests/ (issue 13: benchmarks
   do not import test code).
 
-The kernels are timed with time.process_time (user + system CPU) over one simulated second (1e5
-steps), best of --repeats runs after a warm-up; the figures are CPU time of the integration only (no
+The kernels are timed with time.process_time (user + system CPU) over 1e5 steps (one simulated second of the
+paper model, two of the richest), best of --repeats runs after a warm-up, per simulated second; the figures are CPU time of the integration only (no
 resampling), including the allocation of its input and output arrays (first-touch page faults cost a
 few ms per simulated second on a virtual machine when they are not reused).
 The figure lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simulated_second=`,
@@ -247,7 +248,8 @@ def main() -> None:
     n = int(round(1.0 / paper.dt))
     print(f"machine: {cpu_model()}, {os.cpu_count()} CPUs, pinned to 1; Python {platform.python_version()}, "
           f"numba {numba.__version__}, NUMBA_NUM_THREADS={os.environ['NUMBA_NUM_THREADS']}")
-    print(f"kernels: best of {args.repeats} x 1 simulated second ({n} RK4 steps, dt = {paper.dt:g} s), CPU time")
+    print(f"kernels: best of {args.repeats} x {n} RK4 steps at each model's own step (the paper's dt = {paper.dt:g} s, "
+          f"the richest model's {full.dt:g} s), CPU time per simulated second")
     rows = [("paper model, fast 2-DOF kernel", run_paper_kernel, paper),
             ("paper model, general kernel", run_general_kernel, paper),
             ("richest model (housing, ball, slip), simulate's path",
