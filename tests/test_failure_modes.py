@@ -205,9 +205,13 @@ def wait_for(predicate, timeout_s: float) -> bool:
 
 
 def start_sweep(cfg: Path, out: Path, *extra: str) -> subprocess.Popen:
+    # SIGINT at its default disposition in the driver, whatever this process inherited: a suite started in the
+    # background of a shell (`pytest &`) ignores SIGINT, the ignoring is inherited, and Python then keeps it
+    # (as a background job should), so the Ctrl-C case would see a sweep run to its end
     proc = subprocess.Popen([sys.executable, "-m", "generator", "sweep", str(cfg), "--out", str(out), "--quiet",
                              "--jobs", "2", *extra], cwd=ROOT, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     if not wait_for(lambda: len(list(out.glob("shard-*.h5"))) >= 2 or proc.poll() is not None, 120):
         proc.kill()
         pytest.fail("the sweep wrote no shard in 120 s")
