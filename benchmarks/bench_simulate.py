@@ -27,7 +27,8 @@ The figure lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simula
 `python_ms_per_simulated_second=` and, for the richest shipped config with every effect of the machine on
 (configs/cwru_ball.toml: rotor forces, structural modes, sensor direction, DAQ filters, ADC, background;
 the whole simulate(), 12 kHz output), `realistic_model_ms_per_simulated_second=` beside
-`plain_simulate_ms_per_simulated_second=` (the same config with the machine off, same run); each timed
+`plain_simulate_ms_per_simulated_second=` (the same config with the machine off, same run) and
+`realistic_to_paper_kernel_ratio=` (the realistic figure over the paper kernel's of the same run); each timed
 run solves its static point afresh (:func:`generator.physics.static.solve` caches it per argument set,
 which a sweep drawing the load per record never hits).  The
 "richest model" kernel rows use configs/cwru_ball.toml with the machine's keys at their defaults.
@@ -187,7 +188,7 @@ def machine_off() -> list[str]:
     return off_overrides()
 
 
-def realistic_figures(repeats: int, name: str = "cwru_ball") -> None:
+def realistic_figures(repeats: int, name: str = "cwru_ball") -> float:
     """CPU time of the whole simulate() (integration, structural modes, resampling, background, DAQ, ADC) of
     one simulated second of the richest shipped config, and the same config with the machine off (the
     baseline, same run)."""
@@ -224,6 +225,7 @@ def realistic_figures(repeats: int, name: str = "cwru_ball") -> None:
     print(f"{'  every effect of the machine on:':54s}{real_ms:8.2f} ms per simulated second")
     print(f"plain_simulate_ms_per_simulated_second={base_ms:.3f}")
     print(f"realistic_model_ms_per_simulated_second={real_ms:.3f}")
+    return real_ms
 
 
 def main() -> None:
@@ -268,7 +270,10 @@ def main() -> None:
     print(f"full_model_ms_per_simulated_second={full_ms:.3f}")
     print(f"numba_ms_per_simulated_second={numba_ms:.3f}")
     print(f"python_ms_per_simulated_second={python_ms:.1f}")
-    realistic_figures(args.repeats)
+    real_ms = realistic_figures(args.repeats)
+    # the issue's target is 20 ms where its machine's paper kernel takes 10: the ratio of the same run carries
+    # it to any machine
+    print(f"realistic_to_paper_kernel_ratio={real_ms / numba_ms:.3f}")
     if args.memory:
         memory_figures()
 
