@@ -381,9 +381,12 @@ def _raise_unstable(model: KernelSetup, status: int, done: int) -> None:
     cfg = model.cfg
     what = "non-finite state" if status == STATUS_NONFINITE else (
         f"inner-ring orbit beyond {model.runaway_m * 1e6:.0f} um")
+    factor = cfg["model.damping_per_stiffness_s"]
+    damping = (f"model.damping_ns_per_m={model.damping:g}" if factor is None else
+               f"model.damping_per_stiffness_s={factor:g} (C_b = {model.damping:g} N s/m)")
     raise SimulationError(
         f"unstable integration ({what} at t = {done * model.dt:.4g} s) with "
-        f"operating.speed_rpm={cfg['operating.speed_rpm']:g}, model.damping_ns_per_m={model.damping:g}, "
+        f"operating.speed_rpm={cfg['operating.speed_rpm']:g}, {damping}, "
         f"model.mass_kg={model.mass:g}, model.friction_coefficient={model.mu:g}, "
         f"model.dt_s={model.dt:g}: raise the damping, lower the friction or the step")
 

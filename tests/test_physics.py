@@ -278,6 +278,15 @@ def test_low_damping_whirl_raises_a_named_error():
         assert name in msg
 
 
+def test_the_whirl_error_names_the_damping_key_in_use():
+    """With C_b from the stiffness (model.damping_per_stiffness_s = 2e-7 s: about 221 N s/m here) the same
+    whirl's error names that key and the C_b it gave, not model.damping_ns_per_m, which was not used."""
+    with pytest.raises(SimulationError) as err:
+        simulate.simulate(whirl_config("model.damping_per_stiffness_s=2e-7", "model.clearance_um=0"))
+    msg = str(err.value)
+    assert "model.damping_per_stiffness_s=2e-07 (C_b = 221" in msg and "damping_ns_per_m" not in msg
+
+
 def test_low_damping_whirl_is_friction_driven():
     rec = simulate.simulate(whirl_config("model.damping_ns_per_m=200", "model.clearance_um=0",
                                          "model.friction_coefficient=0"))
