@@ -23,7 +23,10 @@ random stream of the record's seed, independently per channel:
   ``shaft_comb_damping_ratio``): equal harmonics k = 1..K of the shaft angle with random phases, each
   weighted by the mode's band-pass |B(k f_r)| and phase (B as in :mod:`generator.physics.structure`,
   f_r the nominal shaft speed) and scaled to the RMS (sum c_k^2 / 2 = RMS^2); the harmonics follow the
-  shaft angle, so they follow a speed profile.
+  shaft angle, so they follow a speed profile;
+* **rotor-bar line** (``rotor_bar_rms``, ``rotor_bars`` = N): sqrt(2) RMS cos(N theta + phase), theta the shaft
+  angle: an induction motor's rotor-bar passing frequency, N x the shaft speed (the rotor slots modulate the
+  air-gap field once per bar; a classic motor vibration line), following a speed profile like the comb.
 
 :class:`Background` makes them block by block (``add(out, first, t, shaft_angle)``), so a record's memory is
 its output and one block: every source but the floor is a function of the sample's time or shaft angle, or
@@ -40,12 +43,12 @@ import numpy as np
 from .physics._jit import njit
 
 DECIBEL_PER_OCTAVE_WHITE = 10.0 * math.log10(2.0)  # 3.0103 dB per octave = one power of f
-STREAMS = {"floor": 0, "emi": 1, "impacts": 2, "shaft_comb": 3}
+STREAMS = {"floor": 0, "emi": 1, "impacts": 2, "shaft_comb": 3, "rotor_bar": 4}
 
 
 def is_on(cfg) -> bool:
     return any(cfg[f"background.{k}"] > 0 for k in ("floor_rms", "band_rms", "emi_rms", "impact_rate_hz",
-                                                     "shaft_comb_rms"))
+                                                     "shaft_comb_rms", "rotor_bar_rms"))
 
 
 def check(cfg, fs_hz: float) -> None:
@@ -60,6 +63,25 @@ def check(cfg, fs_hz: float) -> None:
         if cfg[on] > 0 and cfg[key] >= nyq:
             raise ConfigError(f"{key} = {cfg[key]:g} Hz is not below the Nyquist frequency of signal.fs_hz "
                               f"({nyq:g} Hz)")
+    if cfg["background.rotor_bar_rms"] > 0:
+        bars = cfg["background.rotor_bars"]
+        if bars is None:
+            raise ConfigError("background.rotor_bars: required when background.rotor_bar_rms > 0 (the motor's "
+                              "number of rotor bars)")
+        line = bars * top_shaft_hz(cfg)
+        if line >= nyq:
+            raise ConfigError(f"background.rotor_bars = {bars}: the rotor-bar line reaches {line:g} Hz, not below "
+                              f"the Nyquist frequency of signal.fs_hz ({nyq:g} Hz)")
+
+
+def top_shaft_hz(cfg) -> float:
+    """The highest shaft frequency (Hz) of the record's speed profile."""
+    rpm = cfg["operating.speed_rpm"]
+    if cfg["operating.speed_profile"] == "ramp" and cfg["operating.speed_end_rpm"] is not None:
+        rpm = max(rpm, cfg["operating.speed_end_rpm"])
+    elif cfg["operating.speed_profile"] == "sine":
+        rpm *= 1.0 + cfg["operating.fluctuation_percent"] / 100.0
+    return rpm / 60.0
 
 
 def floor_density(f_hz: np.ndarray, slope_db_per_octave: float, corner_hz: float) -> np.ndarray:
@@ -208,6 +230,16 @@ def comb_coefficients(cfg, rng: np.random.Generator) -> np.ndarray:
     return c * np.exp(1j * (rng.uniform(0.0, 2 * math.pi, len(b)) + np.angle(b)))
 
 
+def rotor_bar_line(cfg, phases, shaft_angle: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Add sqrt(2) rotor_bar_rms cos(rotor_bars theta + phases[c]) to each channel c of ``out`` (channels, n),
+    theta = ``shaft_angle`` (rad) at its samples; returns ``out``."""
+    amp = math.sqrt(2.0) * cfg["background.rotor_bar_rms"]
+    order = cfg["background.rotor_bars"] * np.asarray(shaft_angle, dtype=float)
+    for c in range(out.shape[0]):
+        out[c] += amp * np.cos(order + phases[c])
+    return out
+
+
 def shaft_comb(a: np.ndarray, shaft_angle: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Add sum_k c_k cos(k theta + phase_k) = Re sum_k a_k z^k, z = exp(i theta) (Horner in z) to ``out``;
     returns ``out``.  ``a`` (K,) with ``out`` (n,), or ``a`` (channels, K), one row of coefficients per
@@ -265,6 +297,9 @@ class Background:
             self.impacts = [Impacts(cfg, fs_hz, n, rng("impacts", c)) for c in range(channels)]
         if cfg["background.shaft_comb_rms"] > 0:
             self.comb = np.array([comb_coefficients(cfg, rng("shaft_comb", c)) for c in range(channels)])
+        self.bar_phase = None
+        if cfg["background.rotor_bar_rms"] > 0:
+            self.bar_phase = [float(rng("rotor_bar", c).uniform(0.0, 2 * math.pi)) for c in range(channels)]
 
     def add(self, out: np.ndarray, first: int, shaft_angle: np.ndarray) -> None:
         """Add the sources to ``out`` (channels, m), the record's samples first .. first + m - 1 (sample i
@@ -278,6 +313,8 @@ class Background:
                 self.impacts[c].add(out[c], first)
         if self.comb is not None:  # last, as it always was for each channel; the channels share z
             shaft_comb(self.comb, shaft_angle, out)
+        if self.bar_phase is not None:
+            rotor_bar_line(self.cfg, self.bar_phase, shaft_angle, out)
 
 
 def background(cfg, fs_hz: float, t0_s: float, shaft_angle: np.ndarray, channels: int,

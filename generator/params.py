@@ -305,6 +305,11 @@ PARAMS: tuple[Param, ...] = (
        low=0, low_open=True, high=1e6),
     _p("background", "shaft_comb_damping_ratio", "float", 0.1, "", "damping ratio of that mode", low=0,
        low_open=True, high=1),
+    _p("background", "rotor_bar_rms", "float", 0.0, "m/s^2", "RMS of the induction motor's rotor-bar passing line "
+       "at background.rotor_bars x shaft speed (the rotor slots modulating the air-gap field), its phase drawn "
+       "per record and channel; it follows the shaft angle", low=0, high=1e6),
+    _p("background", "rotor_bars", "int", None, "", "number of rotor bars of the motor: the order of the "
+       "rotor-bar line; required when background.rotor_bar_rms > 0", low=1, high=1000, optional=True),
     # signal
     _p("signal", "duration_s", "float", 1.0, "s", "record length", low=0, low_open=True, high=3600),
     _p("signal", "fs_hz", "float", 12000.0, "Hz", "output sample rate (anti-alias filtered)",

@@ -203,6 +203,33 @@ def test_the_shaft_comb_has_lines_at_shaft_harmonics_shaped_by_its_mode():
     assert abs(k0 * fr - 600.0) < fr  # the strongest harmonic is the one nearest the mode
 
 
+def test_the_rotor_bar_line_sits_at_bars_times_the_shaft_with_its_rms():
+    x, t, cfg = _draw(seconds=5.0, **{"background.rotor_bar_rms": 0.3, "background.rotor_bars": 48})
+    fr = cfg["operating.speed_rpm"] / 60
+    assert np.std(x) == pytest.approx(0.3, rel=1e-3)
+    amp = {k: 2 * abs(np.mean(x * np.exp(-2j * np.pi * k * fr * t))) for k in (47, 48, 49)}
+    assert amp[48] == pytest.approx(math.sqrt(2) * 0.3, rel=1e-3)
+    # neighbouring orders: only the leakage of a 5 s window, <= 1 / (pi f_r T) = 2.2e-3 of the line
+    assert amp[47] < 3e-3 * amp[48] and amp[49] < 3e-3 * amp[48]
+
+
+def test_the_rotor_bar_line_follows_the_shaft_angle_of_a_ramp():
+    """Order tracking: over a speed ramp the line is one order of the shaft angle: its Fourier coefficient over
+    the shaft angle (the integral of x exp(-48 i theta) d theta) at order 48 is the line's full amplitude, while
+    at any one frequency of the ramp's band the time-domain coefficient is small (the line sweeps past it)."""
+    cfg = _cfg(**{"background.rotor_bar_rms": 0.3, "background.rotor_bars": 48})
+    fs, n = 12000.0, 60000
+    t = np.arange(n) / fs
+    w0, w1 = 2 * np.pi * 20.0, 2 * np.pi * 25.0
+    theta = w0 * t + 0.5 * (w1 - w0) * t * t / t[-1]
+    x = background.background(cfg, fs, 0.0, theta, 1, np.random.SeedSequence(5, spawn_key=(9,)))[0]
+    dtheta = np.gradient(theta)
+    order = 2 * abs(np.sum(x * np.exp(-1j * 48 * theta) * dtheta)) / (theta[-1] - theta[0])
+    assert order == pytest.approx(math.sqrt(2) * 0.3, rel=2e-3)
+    f_mid = 48 * 22.5
+    assert 2 * abs(np.mean(x * np.exp(-2j * np.pi * f_mid * t))) < 0.2 * order
+
+
 def test_background_sources_are_off_by_default_and_independent():
     cfg = defaults()
     assert not background.is_on(cfg) and not acquisition.is_on(cfg)
@@ -210,6 +237,10 @@ def test_background_sources_are_off_by_default_and_independent():
     b, _, _ = _draw(seconds=1.0, **{"background.floor_rms": 1.0, "background.emi_rms": 0.5})
     c, t, _ = _draw(seconds=1.0, **{"background.emi_rms": 0.5})
     assert np.allclose(b, a + c)  # switching the tone on leaves the floor's draw unchanged
+    d, _, _ = _draw(seconds=1.0, **{"background.floor_rms": 1.0, "background.rotor_bar_rms": 0.2,
+                                    "background.rotor_bars": 48})
+    e, _, _ = _draw(seconds=1.0, **{"background.rotor_bar_rms": 0.2, "background.rotor_bars": 48})
+    assert np.allclose(d, a + e)
 
 
 # --- rotor and motor forces in the equations of motion ----------------------------------------------
@@ -392,6 +423,8 @@ def test_the_sensor_direction_in_a_record():
     (("acquisition.bits=1",), "acquisition.bits = 1: a quantiser needs at least 2 bits"),
     (("background.emi_rms=1", "background.emi_hz=7000"), "background.emi_hz = 7000 Hz is not below the Nyquist"),
     (("background.shaft_comb_rms=1", "background.shaft_comb_mode_hz=6500"), "background.shaft_comb_mode_hz = 6500 Hz"),
+    (("background.rotor_bar_rms=0.1",), "background.rotor_bars: required when background.rotor_bar_rms > 0"),
+    (("background.rotor_bar_rms=0.1", "background.rotor_bars=250"), "background.rotor_bars = 250: the rotor-bar line reaches"),
 ])
 def test_impossible_machine_settings_fail_in_one_line_naming_the_key(overrides, message):
     from generator.errors import ConfigError

@@ -198,7 +198,7 @@ def test_the_machine_stages_in_blocks_are_the_whole_record_at_once():
     record: identical, except the coloured floor's overlap-save FFTs (other lengths) round differently."""
     from generator import machine, simulate
 
-    cfg = load_config("cwru_ball", "signal.duration_s=0.5")
+    cfg = load_config("cwru_ball", "signal.duration_s=0.5", "background.rotor_bar_rms=0.1", "background.rotor_bars=48")
     model = simulate.prepare(cfg)
     sig = simulate.sensor_signal(model)
     fs, t0 = cfg["signal.fs_hz"], simulate.record_steps(cfg)[0] * model.dt
