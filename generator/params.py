@@ -179,12 +179,12 @@ PARAMS: tuple[Param, ...] = (
     _p("model", "dt_s", "float", 1e-5, "s", "fixed RK4 step", low=0, low_open=True, high=1e-3),
     _p("model", "mass_kg", "float", 0.6, "kg", "mass m moved by the contacts (inner ring, balls, shaft share)",
        low=0, low_open=True, high=1e4),
-    _p("model", "damping_ns_per_m", "float", 1500.0, "N s/m", "bearing support damping C_b",
-       low=0, high=1e7),
+    _p("model", "damping_ns_per_m", "float", 1500.0, "N s/m", "bearing support damping C_b (not used when "
+       "model.damping_per_stiffness_s is set)", low=0, high=1e7),
     _p("model", "damping_per_stiffness_s", "float", None, "s", "C_b as a multiple of the bearing's contact "
        "stiffness at its static point (the largest eigenvalue of the stiffness matrix): C_b = this x k; "
        "rolling bearings 0.25e-5 to 2.5e-5 s (Kraemer, Dynamics of Rotors and Foundations, 1993); set, it "
-       "replaces model.damping_ns_per_m (unset: that key)", low=0, high=1e-3, optional=True),
+       "replaces model.damping_ns_per_m (unset: that key)", low=0, high=1e-4, optional=True),
     _p("model", "friction_coefficient", "float", 0.1, "", "ball/outer-race friction factor mu (Eq. 26)",
        low=0, high=1),
     _p("model", "clearance_um", "float", 0.0, "um", "operating radial clearance C_r (Eq. 24): a CN bearing "

@@ -297,6 +297,14 @@ def prepare(cfg: dict[str, Any]) -> KernelSetup:
     if omega_n * dt > RK4_STEP_LIMIT:
         raise ConfigError(f"model.dt_s = {dt:g} s is too large to be stable: the contact natural frequency "
                           f"is {omega_n / (2 * math.pi):.0f} Hz, so RK4 needs dt_s <= {RK4_STEP_LIMIT / omega_n:.3g} s")
+    zeta = damping / (2.0 * math.sqrt(k_static * mass))
+    if zeta > 1.0 and omega_n * (zeta + math.sqrt(zeta * zeta - 1.0)) * dt > RK4_STEP_LIMIT:
+        # an overdamped contact mode's fast root, omega_n (zeta + sqrt(zeta^2 - 1)), bounds the step instead
+        key = ("model.damping_per_stiffness_s" if cfg["model.damping_per_stiffness_s"] is not None
+               else "model.damping_ns_per_m")
+        raise ConfigError(f"{key}: C_b = {damping:g} N s/m overdamps the contact mode (damping ratio {zeta:.3g}) so "
+                          f"much that RK4 needs model.dt_s <= "
+                          f"{RK4_STEP_LIMIT / (omega_n * (zeta + math.sqrt(zeta * zeta - 1.0))):.3g} s; lower the damping")
     if cfg["signal.fs_hz"] > (1.0 / dt) * (1 + 1e-9):
         raise ConfigError(f"signal.fs_hz = {cfg['signal.fs_hz']:g} Hz is above the integration rate "
                           f"1/model.dt_s = {1.0 / dt:g} Hz")

@@ -83,6 +83,8 @@ BAD = [
      "fault.size_mm = 9 mm is not smaller than the ball"),
     ("zero balls", ["simulate", "{good}", "--set", "bearing.n_balls=0"], "bearing.n_balls = 0 is out of range"),
     ("dt too large", ["simulate", "{good}", "--set", "model.dt_s=5e-4"], "model.dt_s = 0.0005 s is too large to be stable"),
+    ("overdamped contact", ["simulate", "{good}", "--set", "model.damping_ns_per_m=1e7"],
+     "model.damping_ns_per_m: C_b = 1e+07 N s/m overdamps the contact mode"),
     ("healthy with a defect", ["simulate", "{good}", "--set", "fault.type=\"none\""],
      "fault.size_mm = 0.2 mm given for a healthy bearing"),
     ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not 'none', one of"),
