@@ -31,14 +31,17 @@ SECTIONS = ("rotor", "motor", "structure", "sensor", "acquisition", "background"
 
 def off_overrides() -> list[str]:
     """``--set`` overrides that switch every effect of the machine off (its keys at their defaults): a config
-    of configs/cwru_*.toml then is the bearing, housing and sensor resonance alone, as before issue 10.
+    of configs/cwru_*.toml then is the bearing, housing and sensor resonance alone, as before issue 10, at the
+    registry's default step (``model.dt_s`` = 1e-5 s: the configs with the machine integrate at 2e-5, where
+    the bare bearing is not converged, tests/test_step_size.py).
     (``sensor.angle_deg`` cannot be unset by ``--set``: a config that sets it keeps its sensor direction.)"""
-    from .params import PARAMS
+    from .params import BY_KEY, PARAMS
 
     def text(v):
         return "true" if v is True else "false" if v is False else repr(v)
 
-    return [f"{p.key}={text(p.default)}" for p in PARAMS if p.section in SECTIONS and p.default is not None]
+    return ([f"{p.key}={text(p.default)}" for p in PARAMS if p.section in SECTIONS and p.default is not None]
+            + [f"model.dt_s={text(BY_KEY['model.dt_s'].default)}"])
 
 
 def channels(cfg) -> tuple[str, ...]:

@@ -20,6 +20,8 @@ CASES = {
     "outer_race, deformation on": (POSITION,),
     "outer_race, deformation off": (POSITION, "model.deformation=false"),
     "outer_race, no friction": (POSITION, "model.friction_coefficient=0", "model.gravity=false"),
+    # the fast paper kernel with C_b from the stiffness (the reference derives it with its own Jacobian)
+    "outer_race, damping from stiffness": (POSITION, "model.damping_per_stiffness_s=2e-5"),
     "healthy": HEALTHY,
 }
 

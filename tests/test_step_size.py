@@ -6,10 +6,11 @@ crossed in about 1e-4 s, five steps of 2e-5 s), each fault class.
 * The whole machine (housing, structural modes, DAQ filters, background: what configs/cwru_*.toml, default.toml
   and cwru_sim2real.toml simulate) at the configs' own step, 2e-5 s.  Its sensor signal passes the structure and
   the anti-alias filter, which the step's error at high frequency does not reach: measured against 5e-6 s, PSD
-  distance <= 0.28 dB, fault lines <= 1.9 %, RMS <= 1.2 %, where the same record with another seed differs by
-  0.95-1.3 dB, 0.8-8.7 % and 0.2-1.4 % (the estimates' own spread).  Also at the sim-to-real corpus' stiffest and
-  lightest draw (1 um of preload, 1.5 kg, 10 N, the resonances at the top of their ranges): PSD <= 0.11 dB, RMS
-  <= 0.8 %, lines <= 4.5 % (another seed: 1.3-31 %).
+  distance <= 0.26 dB, fault lines <= 1.6 %, RMS <= 1.1 %, where the same record with another seed differs by
+  1.03-1.32 dB, 2.1-8.7 % and 0.2-1.0 %.  At the sim-to-real corpus' corners: the stiffest and lightest draw
+  (1 um of preload, 1.5 kg, 10 N, the resonances at the top of their ranges) PSD <= 0.11 dB, RMS <= 0.8 %,
+  lines <= 4.5 % (another seed: 1.3-31 %); the softest and heaviest (0 um, 5 kg, 300 N) PSD <= 0.28 dB, RMS
+  <= 1.2 %, lines <= 2.6 % (another seed: 0.8-6.6 %).
 * The bare bearing (machine off: the inner ring's own acceleration, up to its contact resonance) needs the
   registry's default 1e-5 s: at 2e-5 its PSD moves by up to 2.54 dB (ball, 0.18 mm; benchmarks/step_convergence.py).
 """
@@ -29,8 +30,11 @@ from generator.sweep.spec import load_spec
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [("cwru_outer_race", "bpfo_hz", 1), ("cwru_inner_race", "bpfi_hz", 1), ("cwru_ball", "bsf_hz", 2)]
 MACHINE_STEP = 2e-5  # the step of every shipped config with the machine on
-STIFF_LIGHT = ["model.clearance_um=-1", "model.mass_kg=1.5", "operating.radial_load_n=10", "transfer.resonance_hz=4500",
-               "structure.mode3_hz=3400", "acquisition.lowpass_hz=5800"]
+EXTREMES = {  # the sim-to-real corpus' corners for the step: the stiffest, lightest bearing and the softest, heaviest
+    "stiff+light": ["model.clearance_um=-1", "model.mass_kg=1.5", "operating.radial_load_n=10",
+                    "transfer.resonance_hz=4500", "structure.mode3_hz=3400", "acquisition.lowpass_hz=5800"],
+    "soft+heavy": ["model.clearance_um=0", "model.mass_kg=5", "operating.radial_load_n=300"],
+}
 
 
 def _pair(name: str, size_mm: float, extra: list[str], step: float) -> tuple[simulate.Record, simulate.Record]:
@@ -63,9 +67,11 @@ def test_the_machine_step_is_converged(name, line, harmonic, size_mm):
     _check(ref, rec, harmonic * ref.params[line], line_tol=0.025, psd_tol=0.4)
 
 
+@pytest.mark.parametrize("extreme", sorted(EXTREMES))
+@pytest.mark.parametrize("size_mm", [0.18, 0.71])
 @pytest.mark.parametrize("name, line, harmonic", CASES, ids=[c[0] for c in CASES])
-def test_the_machine_step_is_converged_at_the_corpus_stiffest_draw(name, line, harmonic):
-    ref, rec = _pair(name, 0.18, STIFF_LIGHT, MACHINE_STEP)
+def test_the_machine_step_is_converged_at_the_corpus_extremes(name, line, harmonic, size_mm, extreme):
+    ref, rec = _pair(name, size_mm, EXTREMES[extreme], MACHINE_STEP)
     _check(ref, rec, harmonic * ref.params[line], line_tol=0.06, psd_tol=0.4)
 
 
