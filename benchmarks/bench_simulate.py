@@ -28,7 +28,8 @@ The figure lines are `full_model_ms_per_simulated_second=`, `numba_ms_per_simula
 (configs/cwru_ball.toml: rotor forces, structural modes, sensor direction, DAQ filters, ADC, background;
 the whole simulate(), 12 kHz output), `realistic_model_ms_per_simulated_second=` beside
 `plain_simulate_ms_per_simulated_second=` (the same config with the machine off, same run) and
-`realistic_to_paper_kernel_ratio=` (the realistic figure over the paper kernel's of the same run); each timed
+`realistic_to_paper_kernel_ratio=` (the realistic simulate() over the paper kernel, the two timed alternately,
+round by round: the VM's speed drifts within a run); each timed
 run solves its static point afresh (:func:`generator.physics.static.solve` caches it per argument set,
 which a sweep drawing the load per record never hits).  The
 "richest model" kernel rows use configs/cwru_ball.toml with the machine's keys at their defaults.
@@ -188,10 +189,14 @@ def machine_off() -> list[str]:
     return off_overrides()
 
 
-def realistic_figures(repeats: int, name: str = "cwru_ball") -> float:
+def realistic_figures(repeats: int, paper, name: str = "cwru_ball") -> None:
     """CPU time of the whole simulate() (integration, structural modes, resampling, background, DAQ, ADC) of
     one simulated second of the richest shipped config, and the same config with the machine off (the
-    baseline, same run)."""
+    baseline, same run); and the realistic figure over the paper kernel's (``paper``, one simulated second)
+    timed alternately with it, round by round, so that both minima come from the same stretch of the run (a
+    virtual machine's speed drifts within a minute)."""
+    from generator.simulate import run_paper_kernel
+
     from generator import config, simulate
     from generator.physics import static
     from generator.physics.structure import modes_from_config
@@ -225,7 +230,20 @@ def realistic_figures(repeats: int, name: str = "cwru_ball") -> float:
     print(f"{'  every effect of the machine on:':54s}{real_ms:8.2f} ms per simulated second")
     print(f"plain_simulate_ms_per_simulated_second={base_ms:.3f}")
     print(f"realistic_model_ms_per_simulated_second={real_ms:.3f}")
-    return real_ms
+    n = int(round(1.0 / paper.dt))
+    run_paper_kernel(paper, 1000)
+    pk, rl = [], []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        run_paper_kernel(paper, n)
+        pk.append(time.process_time() - t0)
+        static._solve.cache_clear()
+        t0 = time.process_time()
+        simulate.simulate(cfg)
+        rl.append(time.process_time() - t0)
+    print(f"alternating, best of {repeats} each: paper kernel {min(pk) * 1000 / (n * paper.dt):.2f}, realistic "
+          f"{min(rl) * 1000 / cfg['signal.duration_s']:.2f} ms per simulated second")
+    print(f"realistic_to_paper_kernel_ratio={(min(rl) / cfg['signal.duration_s']) / (min(pk) / (n * paper.dt)):.3f}")
 
 
 def main() -> None:
@@ -270,10 +288,9 @@ def main() -> None:
     print(f"full_model_ms_per_simulated_second={full_ms:.3f}")
     print(f"numba_ms_per_simulated_second={numba_ms:.3f}")
     print(f"python_ms_per_simulated_second={python_ms:.1f}")
-    real_ms = realistic_figures(args.repeats)
-    # the issue's target is 20 ms where its machine's paper kernel takes 10: the ratio of the same run carries
-    # it to any machine
-    print(f"realistic_to_paper_kernel_ratio={real_ms / numba_ms:.3f}")
+    # the issue's target is 20 ms where its machine's paper kernel takes 10: the ratio of the two, timed
+    # alternately, carries it to any machine
+    realistic_figures(args.repeats, paper)
     if args.memory:
         memory_figures()
 
