@@ -423,7 +423,6 @@ def test_the_sensor_direction_in_a_record():
     (("acquisition.bits=1",), "acquisition.bits = 1: a quantiser needs at least 2 bits"),
     (("background.emi_rms=1", "background.emi_hz=7000"), "background.emi_hz = 7000 Hz is not below the Nyquist"),
     (("background.shaft_comb_rms=1", "background.shaft_comb_mode_hz=6500"), "background.shaft_comb_mode_hz = 6500 Hz"),
-    (("background.rotor_bar_rms=0.1",), "background.rotor_bars: required when background.rotor_bar_rms > 0"),
     (("background.rotor_bar_rms=0.1", "background.rotor_bars=250"), "background.rotor_bars = 250: the rotor-bar line reaches"),
 ])
 def test_impossible_machine_settings_fail_in_one_line_naming_the_key(overrides, message):
@@ -432,3 +431,12 @@ def test_impossible_machine_settings_fail_in_one_line_naming_the_key(overrides, 
     with pytest.raises(ConfigError) as err:
         simulate.check(load_config("cwru_normal", *overrides))
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_rotor_bar_line_without_a_bar_count_is_one_line():
+    from generator.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:  # paper_1750rpm sets no background at all
+        simulate.check(load_config("paper_1750rpm", "background.rotor_bar_rms=0.1"))
+    assert "background.rotor_bars: required when background.rotor_bar_rms > 0" in str(err.value)
+    assert "\n" not in str(err.value)
