@@ -51,8 +51,9 @@ def is_on(cfg) -> bool:
                                                      "shaft_comb_rms", "rotor_bar_rms"))
 
 
-def check(cfg, fs_hz: float) -> None:
-    """ConfigError naming the key when a source lies above the Nyquist frequency of ``fs_hz``."""
+def check(cfg, fs_hz: float, peak_shaft_hz: float) -> None:
+    """ConfigError naming the key when a source lies above the Nyquist frequency of ``fs_hz``; the shaft-locked
+    rotor-bar line at the record's highest shaft frequency ``peak_shaft_hz``."""
     from .errors import ConfigError
 
     nyq = 0.5 * fs_hz
@@ -68,20 +69,10 @@ def check(cfg, fs_hz: float) -> None:
         if bars is None:
             raise ConfigError("background.rotor_bars: required when background.rotor_bar_rms > 0 (the motor's "
                               "number of rotor bars)")
-        line = bars * top_shaft_hz(cfg)
+        line = bars * peak_shaft_hz
         if line >= nyq:
             raise ConfigError(f"background.rotor_bars = {bars}: the rotor-bar line reaches {line:g} Hz, not below "
                               f"the Nyquist frequency of signal.fs_hz ({nyq:g} Hz)")
-
-
-def top_shaft_hz(cfg) -> float:
-    """The highest shaft frequency (Hz) of the record's speed profile."""
-    rpm = cfg["operating.speed_rpm"]
-    if cfg["operating.speed_profile"] == "ramp" and cfg["operating.speed_end_rpm"] is not None:
-        rpm = max(rpm, cfg["operating.speed_end_rpm"])
-    elif cfg["operating.speed_profile"] == "sine":
-        rpm *= 1.0 + cfg["operating.fluctuation_percent"] / 100.0
-    return rpm / 60.0
 
 
 def floor_density(f_hz: np.ndarray, slope_db_per_octave: float, corner_hz: float) -> np.ndarray:

@@ -49,10 +49,11 @@ def channels(cfg) -> tuple[str, ...]:
     return acquisition.SENSOR_CHANNELS if cfg["sensor.angle_deg"] is not None else XY_CHANNELS
 
 
-def check(cfg) -> None:
-    """The acquisition and background settings that cannot be realised at ``signal.fs_hz`` (ConfigError)."""
+def check(cfg, peak_shaft_hz: float) -> None:
+    """The acquisition and background settings that cannot be realised at ``signal.fs_hz`` (ConfigError);
+    ``peak_shaft_hz``: the record's highest shaft frequency (:func:`generator.simulate.peak_shaft_hz`)."""
     acquisition.check(cfg, cfg["signal.fs_hz"])
-    background.check(cfg, cfg["signal.fs_hz"])
+    background.check(cfg, cfg["signal.fs_hz"], peak_shaft_hz)
 
 
 def is_on(cfg) -> bool:

@@ -146,7 +146,7 @@ def check(cfg: dict[str, Any]) -> Bearing:
             k = next(k for k in range(1, structure.N_MODES + 1) if cfg[f"structure.mode{k}_hz"] == mode.frequency_hz)
             raise ConfigError(f"structure.mode{k}_hz = {mode.frequency_hz:g} Hz is above the Nyquist frequency of "
                               f"the integration step (1/(2 model.dt_s) = {0.5 / dt:g} Hz)")
-    machine.check(cfg)
+    machine.check(cfg, peak_shaft_hz(cfg))
     if cfg["signal.background_file"]:
         load_background(cfg["signal.background_file"], cfg["signal.fs_hz"], len(CHANNELS),
                         int(round(cfg["signal.duration_s"] * cfg["signal.fs_hz"])))
@@ -298,13 +298,13 @@ def prepare(cfg: dict[str, Any]) -> KernelSetup:
         raise ConfigError(f"model.dt_s = {dt:g} s is too large to be stable: the contact natural frequency "
                           f"is {omega_n / (2 * math.pi):.0f} Hz, so RK4 needs dt_s <= {RK4_STEP_LIMIT / omega_n:.3g} s")
     zeta = damping / (2.0 * math.sqrt(k_static * mass))
-    if zeta > 1.0 and omega_n * (zeta + math.sqrt(zeta * zeta - 1.0)) * dt > RK4_STEP_LIMIT:
-        # an overdamped contact mode's fast root, omega_n (zeta + sqrt(zeta^2 - 1)), bounds the step instead
+    # an overdamped contact mode's fast root, omega_n (zeta + sqrt(zeta^2 - 1)), bounds the step instead
+    fast_root = omega_n * (zeta + math.sqrt(zeta * zeta - 1.0)) if zeta > 1.0 else omega_n
+    if fast_root * dt > RK4_STEP_LIMIT:
         key = ("model.damping_per_stiffness_s" if cfg["model.damping_per_stiffness_s"] is not None
                else "model.damping_ns_per_m")
         raise ConfigError(f"{key}: C_b = {damping:g} N s/m overdamps the contact mode (damping ratio {zeta:.3g}) so "
-                          f"much that RK4 needs model.dt_s <= "
-                          f"{RK4_STEP_LIMIT / (omega_n * (zeta + math.sqrt(zeta * zeta - 1.0))):.3g} s; lower the damping")
+                          f"much that RK4 needs model.dt_s <= {RK4_STEP_LIMIT / fast_root:.3g} s; lower the damping")
     if cfg["signal.fs_hz"] > (1.0 / dt) * (1 + 1e-9):
         raise ConfigError(f"signal.fs_hz = {cfg['signal.fs_hz']:g} Hz is above the integration rate "
                           f"1/model.dt_s = {1.0 / dt:g} Hz")
@@ -376,6 +376,17 @@ def shaft_motion_at(cfg: dict[str, Any], t: np.ndarray) -> tuple[np.ndarray, np.
     tau = np.clip(t - t0, 0.0, span)
     angle = w0 * np.minimum(t, t0) + w0 * tau + 0.5 * (w1 - w0) * tau**2 / span
     return angle + w1 * np.maximum(t - t0 - span, 0.0), w0 + (w1 - w0) * tau / span
+
+
+def peak_shaft_hz(cfg: dict[str, Any]) -> float:
+    """The highest shaft frequency (Hz) of :func:`shaft_motion_at`'s profile: the speed itself when constant,
+    the larger of the two speeds of a ramp, omega0 (1 + a) for a sine."""
+    rpm = cfg["operating.speed_rpm"]
+    if _constant_speed(cfg):
+        return rpm / 60
+    if cfg["operating.speed_profile"] == "sine":
+        return rpm * (1 + cfg["operating.fluctuation_percent"] / 100) / 60
+    return max(rpm, cfg["operating.speed_end_rpm"]) / 60
 
 
 def _constant_speed(cfg: dict[str, Any]) -> bool:

@@ -424,6 +424,9 @@ def test_the_sensor_direction_in_a_record():
     (("background.emi_rms=1", "background.emi_hz=7000"), "background.emi_hz = 7000 Hz is not below the Nyquist"),
     (("background.shaft_comb_rms=1", "background.shaft_comb_mode_hz=6500"), "background.shaft_comb_mode_hz = 6500 Hz"),
     (("background.rotor_bar_rms=0.1", "background.rotor_bars=250"), "background.rotor_bars = 250: the rotor-bar line reaches"),
+    # over a ramp the line's highest frequency is at the end speed (130 x 1797 rpm is 3894 Hz, below Nyquist)
+    (("operating.speed_profile=ramp", "operating.speed_end_rpm=3000", "background.rotor_bars=130"),
+     "background.rotor_bars = 130: the rotor-bar line reaches 6500 Hz"),
 ])
 def test_impossible_machine_settings_fail_in_one_line_naming_the_key(overrides, message):
     from generator.errors import ConfigError
