@@ -259,6 +259,16 @@ def test_target_index_keeps_only_the_columns_it_reads(rig):
     assert idx.rows[2].where.startswith(f"{rig / 'shuffled.csv'} row 4 ")  # rows named as the file numbers them
 
 
+def test_a_target_index_with_a_byte_order_mark_reads_as_without(rig):
+    """Excel's "CSV UTF-8" puts a byte-order mark before the header: the label-stripping reader sees the
+    header's names, not "\\ufeffpath"."""
+    text = (rig / "index.csv").read_text()
+    (rig / "bom.csv").write_text(text, encoding="utf-8-sig")
+    assert (rig / "bom.csv").read_bytes()[:3] == b"\xef\xbb\xbf"
+    plain, bom = target_index(rig / "index.csv"), target_index(rig / "bom.csv")
+    assert [(r.path, r.label, r.speed_rpm) for r in bom.rows] == [(r.path, r.label, r.speed_rpm) for r in plain.rows]
+
+
 # --- few labelled records ----------------------------------------------------------------------------------
 
 def _row(path, label):

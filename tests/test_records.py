@@ -97,6 +97,50 @@ def test_numpy_text_and_wav(tmp_path):
         readers.inspect(tmp_path / "e.wav")
 
 
+def write_wav24(path: Path, rate: int, counts: np.ndarray) -> Path:
+    """A 24-bit PCM WAV file (scipy cannot write one): the RIFF bytes through the standard library's wave."""
+    import wave
+
+    counts = np.asarray(counts, dtype=np.int64).reshape(len(counts), -1)
+    frames = b"".join(int(v).to_bytes(3, "little", signed=True) for v in counts.ravel())
+    with wave.open(str(path), "wb") as w:
+        w.setnchannels(counts.shape[1])
+        w.setsampwidth(3)
+        w.setframerate(rate)
+        w.writeframes(frames)
+    return path
+
+
+def test_24_bit_wav_is_read_as_the_numbers_stored(tmp_path):
+    """A 24-bit container cannot be memory-mapped: it is read whole, and its samples are the stored counts
+    (not scipy's left-justified int32), as for 16-bit files."""
+    counts = np.clip(np.round(sig(3000, 7) * 2_000_000), -2 ** 23, 2 ** 23 - 1).astype(np.int64)
+    counts[:2] = [2 ** 23 - 1, -2 ** 23]  # the extremes of 24 bits
+    write_wav24(tmp_path / "a.wav", 12000, np.stack([counts, counts[::-1]], axis=1))
+    assert readers.wav_rate(tmp_path / "a.wav") == 12000
+    assert readers.inspect(tmp_path / "a.wav", "0") == ("0", 3000)
+    np.testing.assert_array_equal(readers.read_signal(tmp_path / "a.wav", "0"), counts.astype(float))
+    np.testing.assert_array_equal(readers.read_signal(tmp_path / "a.wav", "1"), counts[::-1].astype(float))
+    (tmp_path / "index.csv").write_text("path,label,fs_hz,speed_rpm,variable,scale\na.wav,ball,12000,1797,1,1e-5\n")
+    src = IndexSource(tmp_path / "index.csv")
+    np.testing.assert_allclose(src.signal(0)[0], (counts[::-1] * 1e-5).astype(np.float32))
+
+
+def test_a_utf8_byte_order_mark_starts_an_index_or_a_record_csv(tmp_path):
+    """Excel's "CSV UTF-8" writes a byte-order mark before the header: the index and a record's CSV read as
+    without it."""
+    x = sig(3000, 4)
+    (tmp_path / "r.csv").write_text("acc,time\n" + "".join(f"{v:.17g},{i}\n" for i, v in enumerate(x)),
+                                    encoding="utf-8-sig")
+    assert (tmp_path / "r.csv").read_bytes()[:3] == b"\xef\xbb\xbf"
+    np.testing.assert_array_equal(readers.read_signal(tmp_path / "r.csv", "acc"), x)
+    (tmp_path / "index.csv").write_text("path,label,fs_hz,speed_rpm,variable\nr.csv,ball,12000,1797,acc\n",
+                                        encoding="utf-8-sig")
+    idx = read_index(tmp_path / "index.csv")
+    assert [(r.path, r.label, r.variable) for r in idx.rows] == [("r.csv", "ball", "acc")]
+    np.testing.assert_array_equal(IndexSource(idx).signal(0)[0], x.astype(np.float32))
+
+
 def test_damaged_files_are_one_line_errors_naming_the_file(tmp_path):
     x = sig(3000)
     x[1234] = np.nan

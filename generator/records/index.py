@@ -152,7 +152,7 @@ def read_index(path: str | Path, text_filter=None) -> RecordIndex:
     given, rewrites the CSV text before it is parsed (``faultgen adapt`` drops the label columns there)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # -sig: Excel's "CSV UTF-8" starts with a byte-order mark
     except FileNotFoundError:
         raise ConfigError(f"{path}: index file not found") from None
     except (OSError, UnicodeDecodeError) as exc:

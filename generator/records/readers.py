@@ -7,8 +7,9 @@ Formats (by suffix):
 * ``.npz`` (arrays read from the archive's ``.npy`` headers, no pickles), ``.npy`` (memory-mapped);
 * ``.csv`` / ``.txt``: numbers in columns (comma, semicolon, tab or blanks), optionally a header line
   naming them; ``#`` starts a comment;
-* ``.wav`` through :func:`scipy.io.wavfile.read` (integer samples are returned as the numbers stored:
-  the index's ``scale`` turns them into m/s^2).
+* ``.wav`` through :func:`scipy.io.wavfile.read`, memory-mapped where the container allows (integer
+  samples are returned as the numbers stored, 24-bit ones too: the index's ``scale`` turns them into
+  m/s^2).
 
 ``variable`` picks the array: a name in a ``.mat``/``.npz`` file, a field inside a MATLAB struct as
 ``struct.field`` (``bearing.gs``, as many labs save their records), a column of a CSV file (its
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 import warnings
 import zipfile
 from pathlib import Path
@@ -207,7 +209,7 @@ def _npy_load(path: Path) -> np.ndarray:
 def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     """(column names, float64 [n, columns]) of a CSV/text file; names are "0", "1", ... without a header."""
     try:
-        text = path.read_text(errors="strict")
+        text = path.read_text(encoding="utf-8-sig", errors="strict")  # -sig: Excel's "CSV UTF-8" starts with a BOM
     except (OSError, UnicodeDecodeError) as exc:
         raise _fail(path, f"not a readable text file ({type(exc).__name__})") from None
     lines = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
@@ -254,7 +256,15 @@ def _wav(path: Path) -> tuple[int, np.ndarray]:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", wavfile.WavFileWarning)
-            return wavfile.read(str(path), mmap=True)
+            try:
+                return wavfile.read(str(path), mmap=True)
+            except ValueError as exc:  # 24-bit samples (a 3-byte container) cannot be memory-mapped: read them
+                odd = re.search(r"(\d+)-byte container", str(exc))
+                if odd is None:
+                    raise
+                rate, data = wavfile.read(str(path), mmap=False)
+            # scipy widens such a container to int32/int64, left-justified: shift back to the numbers stored
+            return rate, data >> (8 * (data.dtype.itemsize - int(odd.group(1))))
     except (ValueError, OSError, EOFError, wavfile.WavFileWarning) as exc:
         raise _fail(path, f"not a readable .wav file ({type(exc).__name__}: {exc})") from None
 
