@@ -404,6 +404,24 @@ def test_train_on_an_index_then_evaluate_it(rig, tmp_path, capsys):
     assert "records: 3, windows: 14" in capsys.readouterr().out
 
 
+def test_train_on_an_index_refuses_a_row_it_cannot_use_naming_it(rig, tmp_path, capsys):
+    """An index as training data: a row of another class or shorter than one window stops the training with
+    one line naming the index and row (as evaluate does), nothing written; none is left out in silence."""
+    out = tmp_path / "real.pt"
+    train = ["train", "--recipe", "plain", "--out", str(out), "--epochs", "1", "--quiet", "--val-fraction", "0",
+             "--data"]
+    base = (rig / "index.csv").read_text()
+    np.save(rig / "short.npy", sig(1000))
+    for extra, text in [("ir.npz,crack,12000,1750,,,,4", "row 5 (ir.npz): class 'crack' is not one of normal"),
+                        ("short.npy,ball,12000,1750,,,,4", "row 5 (short.npy): 1000 samples at 12000 Hz, shorter "
+                         "than one 2048-sample window")]:
+        (rig / "bad.csv").write_text(base + extra + "\n")
+        _one_line_error(capsys, main(train + [str(rig / "bad.csv")]), f"{rig / 'bad.csv'} {text}")
+        (rig / "only.csv").write_text(base.splitlines()[0] + "\n" + extra + "\n")  # no usable row at all
+        _one_line_error(capsys, main(train + [str(rig / "only.csv")]), f"{rig / 'only.csv'} row 2")
+    assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
+
+
 def test_evaluate_cwru_fan_end_records_on_fe_with_the_6203(model, tmp_path, capsys):
     """A folder of fan-end files (npz and official naming): read on FE, bearing 6203; a model trained on the
     6205 is warned about once per record (the 6203's fault orders lie outside its training domain)."""

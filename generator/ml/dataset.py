@@ -276,10 +276,7 @@ class WindowDataset(Dataset):
                                dtype=np.int64)
             lab = mapping[s.labels] if len(s.labels) else s.labels
             if self._other == "error" and (lab < 0).any():
-                row = int(np.argmax(lab < 0))
-                bad = s.classes[int(s.labels[row])]
-                where = s.where(row) if hasattr(s, "where") else s.name
-                raise ConfigError(f"{where}: class {bad!r} is not one of {', '.join(self.classes)}")
+                raise _unknown_class(s, int(np.argmax(lab < 0)), self.classes)
             labels.append(lab)
         label = np.concatenate(labels)
         n_win = np.where(length >= self.window, (length - self.window) // self.stride + 1, 0).astype(np.int64)
@@ -412,6 +409,32 @@ class WindowDataset(Dataset):
             s.close()
 
 
+def _where(source, row: int) -> str:
+    """How messages name row ``row`` of a source: ``"index.csv row 3 (path)"`` for an index, else the file."""
+    return source.where(row) if hasattr(source, "where") else source.name
+
+
+def _unknown_class(source, row: int, classes: Sequence[str]) -> ConfigError:
+    bad = source.classes[int(source.labels[row])]
+    return ConfigError(f"{_where(source, row)}: class {bad!r} is not one of {', '.join(classes)}")
+
+
+def refuse_unusable_records(ds: WindowDataset, classes: bool = True) -> None:
+    """A one-line ConfigError naming the index file and row of the first record of an index source
+    (:class:`generator.records.source.IndexSource`) that gives no window: its class is not one of
+    ``ds.classes`` (unless ``classes`` is False), or it is shorter than one window.  Shard records are
+    left as ``other`` says (a simulated corpus may hold classes the model leaves out)."""
+    for rec in np.flatnonzero(ds.records["n_windows"] == 0):
+        src = ds.sources[int(ds.records["source"][rec])]
+        row = int(ds.records["row"][rec])
+        if not hasattr(src, "where") or (ds.records["label"][rec] < 0 and not classes):
+            continue
+        if ds.records["label"][rec] < 0:
+            raise _unknown_class(src, row, ds.classes)
+        raise ConfigError(f"{src.where(row)}: {int(ds.records['length'][rec])} samples at {ds.fs_hz:g} Hz, "
+                          f"shorter than one {ds.window}-sample window")
+
+
 def to_torch(batch: Mapping[str, Any]) -> dict[str, Any]:
     out = {}
     for k, v in batch.items():
@@ -450,10 +473,7 @@ def index_dataset(index, fs_hz: float | None = None, short: str = "error", **kwa
         raise ConfigError(f"{src.name}: no records")
     ds = WindowDataset([src], **kwargs)
     if short == "error":
-        n_win = ds.records["n_windows"]
-        for row in np.flatnonzero((n_win == 0) & (ds.records["label"] >= 0)):
-            raise ConfigError(f"{src.where(int(row))}: {int(ds.records['length'][row])} samples at {ds.fs_hz:g} Hz, "
-                              f"shorter than one {ds.window}-sample window")
+        refuse_unusable_records(ds, classes=ds._other == "error")
     return ds
 
 

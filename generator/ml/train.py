@@ -52,7 +52,7 @@ from torch import nn
 from .. import __version__
 from ..errors import ConfigError
 from ..io.hashing import canonical_sha256, file_sha256
-from .dataset import WindowDataset, corpus_files, open_sources
+from .dataset import WindowDataset, corpus_files, open_sources, refuse_unusable_records
 from .loader import make_loader
 from .model import Ensemble, arch_for, build_model, ensemble_arch, n_parameters
 from .options import TrainConfig
@@ -365,6 +365,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
     grid = config.windows == "grid"
     ds = WindowDataset(sources, window=config.window, stride=config.stride if grid else config.window,
                        channels=channels, transform=config.transform, classes=config.classes, other="skip")
+    refuse_unusable_records(ds)  # an index row of another class or shorter than a window: one line naming it
     if ds.n_skipped:
         log(f"left out {ds.n_skipped} record(s) of classes other than {', '.join(ds.classes)}")
     if config.val_fraction > 0:
