@@ -264,6 +264,12 @@ def test_window_dataset_reads_an_index_for_training(tmp_path):
     (tmp_path / "bad.csv").write_text("\n".join(lines + ["ball.npy,crack,12000,1797,g9"]) + "\n")
     with pytest.raises(ConfigError, match=r"bad.csv row 6 \(ball.npy\): class 'crack' is not one of normal"):
         WindowDataset(tmp_path / "bad.csv", window=2048)
+    np.save(tmp_path / "short.npy", sig(1000))
+    (tmp_path / "short.csv").write_text("\n".join(lines + ["short.npy,ball,12000,1797,g9"]) + "\n")
+    with pytest.raises(ConfigError, match=r"short.csv row 6 \(short.npy\): 1000 samples at 12000 Hz, shorter than "
+                                          "one 2048-sample window"):
+        WindowDataset(tmp_path / "short.csv", window=2048)
+    assert WindowDataset(tmp_path / "short.csv", window=2048, short="skip").records["n_windows"].tolist() == [5] * 4 + [0]
 
 
 # --- faultgen evaluate --index -------------------------------------------------------------------------

@@ -222,11 +222,14 @@ class WindowDataset(Dataset):
     meta : extra per-record columns returned with each sample.
     other : what to do with records whose class is not in ``classes``: ``"error"`` or ``"skip"``
         (they stay in ``records`` with label -1 and no windows; ``n_skipped`` counts them).
+    short : what to do with a record of an index source shorter than one window: ``"error"`` (a one-line
+        ConfigError naming the index and row, :func:`refuse_unusable_records`) or ``"skip"`` (it stays in
+        ``records`` with no windows).  Shard records are never refused for it.
     """
 
     def __init__(self, sources, window: int = 2048, stride: int | None = None, target: str | Sequence[str] = "label",
                  channels: Sequence[str] | None = None, transform=None, classes: Sequence[str] = CLASSES,
-                 meta: Sequence[str] = (), other: str = "error"):
+                 meta: Sequence[str] = (), other: str = "error", short: str = "error"):
         if isinstance(sources, (str, Path)) or (isinstance(sources, (list, tuple)) and sources
                                                  and isinstance(sources[0], (str, Path))):
             sources = open_sources(sources)
@@ -253,8 +256,12 @@ class WindowDataset(Dataset):
         self.meta = tuple(meta)
         if other not in ("error", "skip"):
             raise ConfigError(f"other={other!r}: use 'error' or 'skip'")
+        if short not in ("error", "skip"):
+            raise ConfigError(f"short={short!r}: use 'error' or 'skip'")
         self._other = other
         self._build_records()
+        if short == "error":
+            refuse_unusable_records(self, classes=False)  # an unknown class was refused above, or is skipped
         self._build_targets(target)
         if self.transform.needs_speed and "speed_rpm" not in self.records:
             raise ConfigError("the order-spectrum transform needs a speed_rpm column")
@@ -471,10 +478,7 @@ def index_dataset(index, fs_hz: float | None = None, short: str = "error", **kwa
     src = IndexSource(index, fs_hz=fs_hz)
     if not src.n_records:
         raise ConfigError(f"{src.name}: no records")
-    ds = WindowDataset([src], **kwargs)
-    if short == "error":
-        refuse_unusable_records(ds, classes=ds._other == "error")
-    return ds
+    return WindowDataset([src], short=short, **kwargs)
 
 
 def cwru_dataset(directory=None, channel: str | None = "DE", fs_hz: float = 12000.0, records=None, warn=None,

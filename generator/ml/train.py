@@ -365,7 +365,7 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
     grid = config.windows == "grid"
     ds = WindowDataset(sources, window=config.window, stride=config.stride if grid else config.window,
                        channels=channels, transform=config.transform, classes=config.classes, other="skip")
-    refuse_unusable_records(ds)  # an index row of another class or shorter than a window: one line naming it
+    refuse_unusable_records(ds)  # an index row of another class: one line naming it (a shard's is left out)
     if ds.n_skipped:
         log(f"left out {ds.n_skipped} record(s) of classes other than {', '.join(ds.classes)}")
     if config.val_fraction > 0:
