@@ -361,6 +361,39 @@ def test_bad_inputs_are_one_line_errors(model, rig, tmp_path, capsys):
     assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
 
 
+def test_coral_refuses_a_source_corpus_unlike_the_models(model, rig, tmp_path, capsys):
+    """The source windows must be the model's input: a corpus at another rate, without the model's channel or
+    with records shorter than its window is one line naming the shard."""
+    out = tmp_path / "o.pt"
+    ckpt, _ = load_checkpoint(model)
+    cases = [(dict(fs_hz=24000.0), "source corpus at fs_hz 24000, the model's is 12000"),
+             (dict(channels=("x", "z")), "source corpus has no channel 'y' (has x, z), the model reads y"),
+             (dict(length=1500), f"source records of 1500 samples, shorter than the model's {ckpt['window']}-sample")]
+    assert ckpt["channels"] == ["y"] and ckpt["fs_hz"] == 12000.0
+    for i, (options, text) in enumerate(cases):
+        d = toy.write_toy_corpus(tmp_path / f"c{i}", n_per_class=1, **{"length": 6000, **options})
+        _one_line_error(capsys, _adapt(model, rig / "index.csv", out, "--method", "coral", "--data", str(d)),
+                        f"{d / 'shard-00000.h5'}: {text}")
+    assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
+
+
+def test_finetune_refuses_what_it_has_no_use_for_and_names_a_short_row(model, rig, tmp_path, capsys):
+    """A fine-tune draws random windows from every given record: a validation split, grid windows, their stride
+    or a grouping would be recorded but not done, so they are refused; a record shorter than one window names
+    its index row as evaluate and adapt do."""
+    out = tmp_path / "o.pt"
+    tune = ["train", "--finetune", str(model), "--out", str(out), "--quiet", "--index", str(rig / "index.csv")]
+    for extra in (["--val-fraction", "0.2"], ["--windows", "grid"], ["--stride", "512"], ["--group-by", "group"],
+                  ["--set", "val_fraction=0.5"]):
+        _one_line_error(capsys, main(tune + extra), f"{' '.join(extra)}: a fine-tune draws random windows from "
+                        "every given record")
+    np.save(rig / "short.npy", np.zeros(1000))
+    (rig / "short.csv").write_text((rig / "index.csv").read_text() + "short.npy,ball,12000,1797,g9,9\n")
+    _one_line_error(capsys, main(tune[:-1] + [str(rig / "short.csv")]),
+                    f"{rig / 'short.csv'} row 10 (short.npy): 1000 samples at 12000 Hz, shorter than one")
+    assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
+
+
 # --- the benchmark ------------------------------------------------------------------------------------------
 
 def test_benchmark_quick_prints_each_figure_beside_source_only(corpus, cwru_dir, tmp_path):

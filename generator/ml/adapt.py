@@ -215,11 +215,8 @@ def load_target(idx: RecordIndex, ckpt: Mapping[str, Any]) -> Target:
 
     src = IndexSource(idx, fs_hz=float(ckpt["fs_hz"]), channel_name=ckpt["channels"][0])
     ds = WindowDataset([src], window=int(ckpt["window"]), stride=int(ckpt["window"]), transform=ckpt["transform"],
-                       classes=(UNLABELLED,))
+                       classes=(UNLABELLED,))  # a record shorter than one window: one line naming its row
     try:
-        for row in np.flatnonzero(ds.records["n_windows"] == 0):
-            raise ConfigError(f"{src.where(int(row))}: {int(ds.records['length'][row])} samples at {ds.fs_hz:g} Hz, "
-                              f"shorter than one {ds.window}-sample window")
         src.load_all()
         batch = ds.get_batch(np.arange(len(ds)), as_numpy=True)
         records = []
@@ -407,6 +404,29 @@ def source_data_paths(ckpt: Mapping[str, Any], data: Sequence[str | Path] | None
     return paths
 
 
+def check_source_corpus(ckpt: Mapping[str, Any], corpus) -> None:
+    """One line naming the shard when the source corpus cannot give the model's input: another sample rate,
+    no channel the model reads, no record of its classes, records shorter than its window."""
+    fs, window, classes = float(ckpt["fs_hz"]), int(ckpt["window"]), list(ckpt["classes"])
+    usable = 0
+    for s in corpus.sources:
+        if abs(s.fs_hz - fs) > 1e-9 * fs:
+            raise ConfigError(f"{s.name}: source corpus at fs_hz {s.fs_hz:g}, the model's is {fs:g} (--method coral "
+                              "needs a corpus like the model's training corpus)")
+        missing = [c for c in ckpt["channels"] if c not in s.channels]
+        if missing:
+            raise ConfigError(f"{s.name}: source corpus has no channel {missing[0]!r} (has {', '.join(s.channels)}), "
+                              f"the model reads {', '.join(ckpt['channels'])}")
+        mine = np.isin(np.asarray(s.classes, dtype=object)[s.labels], classes) if len(s.labels) else np.zeros(0, bool)
+        if mine.any() and int(np.asarray(s.lengths)[mine].min()) < window:
+            raise ConfigError(f"{s.name}: source records of {int(np.asarray(s.lengths)[mine].min())} samples, "
+                              f"shorter than the model's {window}-sample window")
+        usable += int(mine.sum())
+    if not usable:
+        raise ConfigError(f"{', '.join(map(str, corpus.paths or [s.name for s in corpus.sources]))}: no source records of the model's classes "
+                          f"({', '.join(classes)})")
+
+
 def source_windows(ckpt: Mapping[str, Any], corpus, seed: int, epoch: int) -> tuple[np.ndarray, np.ndarray]:
     """One epoch of source windows as the model's recipe draws them (its sampler, augmentation and
     transform), from the adaptation's own seed."""
@@ -486,6 +506,7 @@ def adapt(model_path: str | Path, target_idx: RecordIndex, config: AdaptConfig, 
         from .train import Corpus
 
         corpus = Corpus(source_data_paths(ckpt, data))
+        check_source_corpus(ckpt, corpus)
         source_identity = corpus.identity()
     target = load_target(target_idx, ckpt)
     classes = list(ckpt["classes"])
@@ -525,6 +546,11 @@ def choose_shots(rows: Sequence[IndexRow], classes: Sequence[str], shots: int | 
 
 FINETUNE_DEFAULTS = {"windows_per_record": 32}
 """Options of the model's recipe a fine-tune replaces (and the learning rate: a tenth of the recipe's)."""
+FINETUNE_KEEPS = ("members", "channels", "transform", "window", "classes", "coord")
+"""Options a fine-tune takes from the model file (an override is refused)."""
+FINETUNE_SAMPLER = ("val_fraction", "windows", "stride", "group_by")
+"""Options of the window sampler and the split a fine-tune has none of (an override is refused): it draws
+``windows_per_record`` random windows from every given record."""
 
 
 def finetune(model_path: str | Path, index, out: str | Path | None, shots: int | None = None, seed: int = 0,
@@ -535,8 +561,9 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
     ``overrides``: {option key: (value, as written)} on top of the fine-tune's config."""
     from ..records.source import IndexSource
     from . import transforms as T
+    from .dataset import WindowDataset
     from .evaluate import check_model_input
-    from .options import TrainConfig
+    from .options import TrainConfig, flag_of
     from .train import Corpus, RandomWindows, class_weight_tensor, fit, load_checkpoint
 
     if shots is not None and (isinstance(shots, bool) or shots < 1):
@@ -557,14 +584,19 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
     chosen = RecordIndex(rows, idx.base, idx.name)
     nets = members(model)
     cfg = TrainConfig.from_dict(ckpt["train_config"])
-    cfg = dataclasses.replace(cfg, augment_kind="none", val_fraction=0.0, seed=seed, lr=cfg.lr / 10,
-                              channels=list(ckpt["channels"]), members=len(nets), **FINETUNE_DEFAULTS)
+    cfg = dataclasses.replace(cfg, augment_kind="none", val_fraction=0.0, windows="random", stride=None,
+                              group_by=None, seed=seed, lr=cfg.lr / 10, channels=list(ckpt["channels"]),
+                              members=len(nets), **FINETUNE_DEFAULTS)
     for key, (value, written) in (overrides or {}).items():
-        if key in ("members", "channels", "transform", "window", "classes", "coord"):
+        if key in FINETUNE_KEEPS:
             raise ConfigError(f"{written}: a fine-tune keeps the model's {key}")
+        if key in FINETUNE_SAMPLER:
+            raise ConfigError(f"{written}: a fine-tune draws random windows from every given record (no "
+                              f"validation split, no grid windows; {flag_of('windows_per_record')} sets how many)")
         cfg.set(key, value, written)
     cfg.check()
     src = IndexSource(chosen, fs_hz=float(ckpt["fs_hz"]), channel_name=ckpt["channels"][0])
+    WindowDataset([src], window=cfg.window, classes=classes)  # metadata only: a short record names its row
     src.load_all()
     corpus = Corpus([src])
     memory = corpus.in_memory(tuple(ckpt["channels"]), classes)
