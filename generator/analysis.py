@@ -74,9 +74,16 @@ def indicators(x: np.ndarray) -> dict[str, float]:
 def line_snr(freqs: np.ndarray, amp: np.ndarray, f0: float, tol: float = 0.015,
              background: float = 0.15) -> float:
     """Height of a spectral line: the largest amplitude within ``tol`` (relative) of ``f0`` over the
-    median amplitude within ``background`` of it (the line's own neighbourhood left out)."""
+    median amplitude within ``background`` of it (the line's own neighbourhood left out).  A spectrum too
+    coarse for those (a short record: bins wider than the tolerance) takes the bin nearest ``f0`` as the line
+    and every other bin as its background."""
     near = (freqs >= f0 * (1 - tol)) & (freqs <= f0 * (1 + tol))
+    if not near.any():
+        near = np.zeros(len(freqs), dtype=bool)
+        near[int(np.argmin(np.abs(freqs - f0)))] = True
     around = (freqs >= f0 * (1 - background)) & (freqs <= f0 * (1 + background)) & ~near
+    if not around.any():
+        around = ~near
     return float(amp[near].max() / np.median(amp[around]))
 
 

@@ -1,7 +1,8 @@
 """The ``faultgen`` command line: a thin layer over the Python API.
 
 Exit codes: 0 success; 1 a run failed (numerical instability, failed records, verification failure,
-a full disk); 2 bad input (config, arguments, files), reported as one line on stderr; 130 Ctrl-C;
+a full disk); 2 bad input (config, arguments, files, an output that cannot be written), reported as one
+line on stderr; 130 Ctrl-C;
 143 SIGTERM (handled like Ctrl-C: the same clean-up, one line).  Warnings are one line each too.
 """
 
@@ -55,17 +56,54 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
         print(f"faultgen: warning: {text}", file=sys.stderr if file is None else file)
 
 
+FILE_OUTPUTS = {"out": "--out", "plot": "--plot", "json": "--json"}
+"""Output options that name one file in every subcommand that has them (``sweep --out`` names a folder)."""
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any work, an output file that cannot be written as asked: a path that is a folder,
+    and a ``--plot`` whose suffix matplotlib cannot write (so no other output is written before the plot
+    fails).  One ConfigError naming the option and the file."""
+    from pathlib import Path
+
+    from .errors import ConfigError
+
+    for attr, flag in FILE_OUTPUTS.items():
+        value = getattr(args, attr, None)
+        if value is None or (attr == "out" and args.command == "sweep"):
+            continue
+        path = Path(value)
+        if path.is_dir():
+            raise ConfigError(f"{flag} {value}: is a folder (give a file name)")
+        if attr == "plot":
+            from .plots import figure_formats
+
+            fmt = path.suffix.lstrip(".").lower()
+            if fmt not in figure_formats():
+                raise ConfigError(f"--plot {value}: cannot draw a {fmt or 'suffix-less'!r} file (use one of "
+                                  f"{', '.join(sorted(figure_formats()))})")
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an OSError that reached the command line: the file and the system's reason."""
+    name = exc.filename if exc.filename is not None else ""
+    reason = exc.strerror or str(exc)
+    return f"{name}: {reason}" if name else reason
+
+
 def main(argv: list[str] | None = None) -> int:
     import signal
     import warnings
 
     from .errors import ConfigError, DiskFullError, SimulationError, Terminated
+    from .io.atomic import is_disk_full
 
     args = build_parser().parse_args(argv)
     previous_term = signal.signal(signal.SIGTERM, _terminate)  # like Ctrl-C: the same clean-up runs
     previous_show = warnings.showwarning
     warnings.showwarning = _one_line_warning
     try:
+        check_outputs(args)
         return int(args._run(args) or 0)
     except ConfigError as exc:
         print(f"faultgen: error: {exc}", file=sys.stderr)
@@ -73,6 +111,13 @@ def main(argv: list[str] | None = None) -> int:
     except (SimulationError, DiskFullError) as exc:
         print(f"faultgen: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:  # writing an output: a full disk (1, as the sweep says it), any other refusal (2)
+        if is_disk_full(exc):
+            print(f"faultgen: error: {os_error_line(exc)} (no space left on device)"
+                  if exc.strerror is None else f"faultgen: error: {os_error_line(exc)}", file=sys.stderr)
+            return 1
+        print(f"faultgen: error: {os_error_line(exc)}", file=sys.stderr)
+        return 2
     except Terminated:
         print("faultgen: terminated (SIGTERM)", file=sys.stderr)
         return 143

@@ -63,6 +63,16 @@ def _lines(preset: str, speed_rpm: float) -> dict[str, float]:
     return {"shaft": fr, "FTF": ff["ftf_hz"], "BPFO": ff["bpfo_hz"], "BPFI": ff["bpfi_hz"], "2xBSF": 2 * ff["bsf_hz"]}
 
 
+def record_lines(params: dict) -> dict[str, float]:
+    """A simulated record's kinematic lines, from its own columns (its geometry, kinematics and speed as
+    simulated: a bearing defined by its dimensions, a speed profile's nominal speed); a file without them,
+    from its preset."""
+    if all(k in params for k in ("shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz")):
+        return {"shaft": params["shaft_hz"], "FTF": params["ftf_hz"], "BPFO": params["bpfo_hz"],
+                "BPFI": params["bpfi_hz"], "2xBSF": 2 * params["bsf_hz"]}
+    return _lines(params["bearing"], params["speed_rpm"]) if params.get("bearing") in PRESETS else {}
+
+
 def signal_summary(x: np.ndarray, fs: float, lines: dict[str, float]) -> dict:
     """Indicators, spectral summary and the strongest envelope line (5-600 Hz) of one signal."""
     out = indicators(x)
@@ -91,7 +101,9 @@ def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_
     if not 0 <= record < rec["shape"][0]:
         raise ConfigError(f"--record {record}: {sim_path} holds {rec['shape'][0]} records")
     if sim_channel is None:
-        sim_channel = "sensor" if "sensor" in rec["channels"] else "y"
+        from .machine import accelerometer_channel
+
+        sim_channel = accelerometer_channel(rec["channels"])
     if sim_channel not in rec["channels"]:
         raise ConfigError(f"--sim-channel {sim_channel!r}: {sim_path} has channels {rec['channels']}")
     fs = rec["fs_hz"]
@@ -108,7 +120,7 @@ def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_
         "fs_hz": fs,
         "sim": sim, "sim_name": f"{sim_path.name}[{record}] {params.get('fault_type')} "
                                 f"{params.get('defect_size_mm', 0):g} mm, {params.get('speed_rpm', 0):g} rpm",
-        "sim_lines": _lines(params["bearing"], params["speed_rpm"]) if params.get("bearing") in PRESETS else {},
+        "sim_lines": record_lines(params),
         "real": real, "real_name": f"{cwru_path.name} ({meta.fault_type}, {meta.size_mm:.3f} mm, {cwru_channel})",
         "real_lines": _lines(bearing, meta.speed_rpm),
     }

@@ -49,6 +49,15 @@ def channels(cfg) -> tuple[str, ...]:
     return acquisition.SENSOR_CHANNELS if cfg["sensor.angle_deg"] is not None else XY_CHANNELS
 
 
+def accelerometer_channel(names) -> str:
+    """Of a record's channel names, the accelerometer's: ``sensor`` (with ``sensor.angle_deg`` set), else ``y``
+    (the load direction, as CWRU's vertical sensor), else the first."""
+    for name in ("sensor", "y"):
+        if name in names:
+            return name
+    return names[0]
+
+
 def check(cfg, peak_shaft_hz: float) -> None:
     """The acquisition and background settings that cannot be realised at ``signal.fs_hz`` (ConfigError);
     ``peak_shaft_hz``: the record's highest shaft frequency (:func:`generator.simulate.peak_shaft_hz`)."""

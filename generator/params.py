@@ -63,20 +63,26 @@ class Param:
     low_open: bool = False  # True: value must be > low (not >=)
     choices: tuple[str, ...] | None = None
     optional: bool = False  # None is a valid value
+    range_note: str | None = None  # the valid values in words, where low/high/choices do not say them all
 
     @property
     def key(self) -> str:
         return f"{self.section}.{self.name}" if self.section else self.name
 
     def range_text(self) -> str:
+        if self.range_note:
+            return self.range_note
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "bool":
+            return "true or false"
+        number = (lambda v: f"{int(v):d}") if self.kind == "int" else (lambda v: f"{v:g}")
         parts = []
         if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+            parts.append(f"{'>' if self.low_open else '>='} {number(self.low)}")
         if self.high is not None:
-            parts.append(f"<= {self.high:g}")
-        return " and ".join(parts) if parts else "any"
+            parts.append(f"<= {number(self.high)}")
+        return " and ".join(parts) if parts else ("any text" if self.kind == "str" else "any")
 
     def check(self, value: Any) -> Any:
         """Return ``value`` coerced to this key's type, or raise ConfigError naming the key."""
@@ -156,7 +162,8 @@ PARAMS: tuple[Param, ...] = (
     _p("operating", "fluctuation_hz", "float", 1.0, "Hz", "sine speed fluctuation frequency", low=0, high=1000),
     # fault
     _p("fault", "type", "str", "none", "", "'none', 'outer_race', 'inner_race', 'ball', or several defects "
-       "joined by '+' (e.g. 'outer_race+ball')", column="fault_type"),
+       "joined by '+' (e.g. 'outer_race+ball')", column="fault_type",
+       range_note="'none', or distinct ones of " + ", ".join(map(repr, DEFECT_KINDS)) + " joined by '+'"),
     _p("fault", "size_mm", "float", 0.0, "mm", "defect width L along the race (0 for a healthy bearing)",
        column="defect_size_mm", low=0, high=100),
     _p("fault", "depth_mm", "float", 0.28, "mm", "defect depth: the ball cannot drop deeper than the pit "
@@ -263,7 +270,7 @@ PARAMS: tuple[Param, ...] = (
        "Butterworth (-3 dB); below signal.fs_hz / 2; 0: off", low=0, high=1e6),
     _p("acquisition", "lowpass_order", "int", 8, "", "order of the anti-alias low-pass", low=1, high=16),
     _p("acquisition", "bits", "int", 0, "", "ADC resolution: quantise to 2^bits levels over +-full_scale and "
-       "clip there; 0: no quantisation", low=0, high=32),
+       "clip there; 0: no quantisation", low=0, high=32, range_note="0 (off), or 2 to 32"),
     _p("acquisition", "full_scale_m_s2", "float", 490.3325, "m/s^2", "ADC full scale (+-), 50 g by default",
        low=0, low_open=True, high=1e7),
     # background sources that are not white (added at the output rate, before the acquisition chain)

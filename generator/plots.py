@@ -21,6 +21,13 @@ def pyplot():
     return plt
 
 
+def figure_formats() -> set[str]:
+    """The file suffixes matplotlib can write a figure as (png, pdf, svg, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return set(FigureCanvasBase.get_supported_filetypes())
+
+
 def save_figure(fig, path: str | Path) -> None:
     from .io.atomic import atomic_path
 

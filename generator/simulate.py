@@ -192,9 +192,13 @@ def available_memory_bytes() -> int | None:
 
 
 def check_size(cfg: dict[str, Any]) -> None:
-    """Refuse a record whose integration steps exceed ``MAX_STEPS`` or whose estimated memory
-    (:func:`record_memory_bytes`) exceeds the memory available now: one line naming the keys."""
+    """Refuse a record without an output sample, one whose integration steps exceed ``MAX_STEPS``, or one
+    whose estimated memory (:func:`record_memory_bytes`) exceeds the memory available now: one line naming
+    the keys."""
     dt, duration = cfg["model.dt_s"], cfg["signal.duration_s"]
+    if int(round(duration * cfg["signal.fs_hz"])) < 1:
+        raise ConfigError(f"signal.duration_s = {duration:g} s: no sample at signal.fs_hz = {cfg['signal.fs_hz']:g} Hz "
+                          f"(a record needs at least 1 / fs = {1 / cfg['signal.fs_hz']:g} s)")
     keys = f"model.dt_s = {dt:g} s, signal.duration_s = {duration:g} s"
     steps = sum(record_steps(cfg))
     if steps > MAX_STEPS:

@@ -89,6 +89,9 @@ BAD = [
      "fault.size_mm = 0.2 mm given for a healthy bearing"),
     ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not 'none', one of"),
     ("unknown section", ["simulate", "{unknown_section}"], "operatin: unknown section in"),
+    ("not UTF-8", ["simulate", "{latin1}"], "latin1.toml: not UTF-8 text (byte 4: invalid start byte)"),
+    ("no sample", ["simulate", "{good}", "--set", "signal.duration_s=1e-6"],
+     "signal.duration_s = 1e-06 s: no sample at signal.fs_hz = 12000 Hz"),
 ]
 
 
@@ -98,10 +101,13 @@ def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, name, args, message)
     bad.write_text("[operating\nspeed_rpm = 3\n")
     unknown = tmp_path / "unknown.toml"
     unknown.write_text("[operatin]\nspeed_rpm = 3\n")
-    subs = {"{bad}": bad, "{good}": ROOT / "configs/paper_1750rpm.toml", "{unknown_section}": unknown}
+    latin1 = tmp_path / "latin1.toml"
+    latin1.write_bytes("# Gr\u00fc\u00dfe\n".encode("latin-1"))  # byte 4, latin-1 u umlaut, is not UTF-8
+    subs = {"{bad}": bad, "{good}": ROOT / "configs/paper_1750rpm.toml", "{unknown_section}": unknown,
+            "{latin1}": latin1}
     args = [subs.get(a, a) for a in args]
     out = tmp_path / "out.h5"
-    res = faultgen(*args, "--out", out, *SHORT, cwd=tmp_path)
+    res = faultgen(*args[:2], "--out", out, *SHORT, *args[2:], cwd=tmp_path)  # the case's --set after SHORT's
     assert res.returncode == 2, (res.stdout, res.stderr)
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("faultgen: error: "), res.stderr
@@ -127,3 +133,22 @@ def test_keys_lists_the_registry():
 
     for p in PARAMS:
         assert p.key in res.stdout
+    # the ranges say what the checks accept
+    assert "seed = 0  (>= 0 and <= 9223372036854775807)" in res.stdout
+    assert "transfer.housing = False  (true or false)" in res.stdout
+    assert "acquisition.bits = 0  (0 (off), or 2 to 32)" in res.stdout
+    assert ("fault.type = 'none'  ('none', or distinct ones of 'outer_race', 'inner_race', 'ball' joined by "
+            "'+')") in res.stdout
+    assert "(any)" not in res.stdout
+
+
+def test_plot_draws_the_accelerometer_channel(tmp_path):
+    """With sensor.angle_deg set the record's channels are cross and sensor: --plot draws sensor."""
+    out = tmp_path / "r.h5"
+    res = faultgen("simulate", ROOT / "configs/cwru_ball.toml", "--out", out, *SHORT, "--set", "sensor.angle_deg=45",
+                   "--plot", tmp_path / "r.png")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "r.png").stat().st_size > 0
+    from generator.io.records import read_records
+
+    assert list(read_records(out)["channels"]) == ["cross", "sensor"]

@@ -100,3 +100,41 @@ def test_compare_reports_the_psd_distance_and_kurtosis_ratio(sim_ball, cwru_dir,
     assert rep["kurtosis_ratio"] == pytest.approx(rep["simulated"]["kurtosis"] / rep["real"]["kurtosis"], rel=1e-9)
     assert rep["psd_distance_db"] > 0
     assert f"psd distance 100-5500 Hz: {rep['psd_distance_db']:.2f} dB RMS" in text
+
+
+def test_the_simulated_lines_follow_the_records_own_geometry(cwru_dir, tmp_path, capsys):
+    """A bearing set by its dimensions (on top of a preset): compare's simulated column takes the record's
+    own kinematic columns, what simulate computed, not the preset's; a short record (0.25 s: envelope bins
+    wider than the line's 1.5 % window) still gets its line heights."""
+    import dataclasses
+
+    from generator.bearing import PRESETS
+    from generator.io.records import read_records
+
+    out, js = tmp_path / "custom.h5", tmp_path / "cmp.json"
+    assert faultgen("simulate", CONFIGS_DIR / "cwru_inner_race.toml", "--out", out, "--set", "signal.duration_s=0.25",
+                    "--set", "bearing.n_balls=8", "--set", "bearing.ball_diameter_mm=9.525",
+                    "--set", "bearing.pitch_diameter_mm=46", "--set", "bearing.outer_diameter_mm=62",
+                    "--set", "bearing.contact_angle_deg=0") == 0
+    bpfi = float(read_records(out)["params"]["bpfi_hz"][0])
+    custom = dataclasses.replace(PRESETS["cwru-6205-2rs"], n_balls=8, ball_diameter_mm=9.525, pitch_diameter_mm=46.0,
+                                 outer_diameter_mm=62.0, contact_angle_deg=0.0)
+    expected = custom.fault_frequencies(1797 / 60)["bpfi_hz"]
+    assert bpfi == pytest.approx(expected, rel=1e-9)
+    assert faultgen("compare", out, cwru_dir / "1797_IR_21_DE12.npz", "--json", js) == 0
+    rep = json.loads(js.read_text())
+    assert rep["simulated"]["lines_hz"]["BPFI"] == pytest.approx(bpfi, rel=1e-12)
+    assert abs(rep["real"]["lines_hz"]["BPFI"] - bpfi) > 10  # the 6205's 162.19 Hz is another line
+    assert all(v > 0 for v in rep["simulated"]["line_snr"].values()), rep["simulated"]
+
+
+def test_a_line_narrower_than_a_bin_is_read_at_the_nearest_bin():
+    import numpy as np
+
+    from generator.analysis import line_snr
+
+    freqs = np.arange(0, 500, 4.0)  # 4 Hz bins: 1.5 % of 100 Hz holds no bin centre near 101 Hz
+    amp = np.ones_like(freqs)
+    amp[25] = 9.0  # the bin at 100 Hz
+    assert line_snr(freqs, amp, 101.0) == 9.0
+    assert line_snr(freqs[24:27], amp[24:27], 101.0) == 9.0  # no background bins within 15 %: the others

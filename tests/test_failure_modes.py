@@ -359,3 +359,44 @@ def test_a_damaged_records_file_is_one_line_naming_it(command, kind, toy_corpus,
     assert code == 2 and err.count("\n") == 1 and err.startswith(f"faultgen: error: {path}: "), err
     assert "faultgen" in err and ("not a readable faultgen file" in err or "not a faultgen records file" in err)
     assert not (tmp_path / "m.pt").exists()
+
+
+# --- outputs that cannot be written ------------------------------------------------------------------
+
+SHORT = ("--set", "signal.duration_s=0.05", "--set", "model.settle_s=0.01")
+
+
+def fill(folder: Path, leave_bytes: int) -> None:
+    """Fill the filesystem of ``folder`` up to ``leave_bytes`` free bytes."""
+    st = os.statvfs(folder)
+    (folder / "ballast").write_bytes(b"\0" * max(0, st.f_bavail * st.f_frsize - leave_bytes))
+
+
+def test_a_full_disk_writing_one_file_is_one_line_naming_it(small_filesystem, cwru_dir, capsys):
+    """simulate's record and cwru index's CSV on a disk with 2 kB left: one line naming the file (the one the
+    user gave, not the temporary one), exit 1 as the sweep's, no file and no temporary file left behind."""
+    fill(small_filesystem, 2048)
+    cases = {"simulate": ("simulate", ROOT / "configs/cwru_ball.toml", "--out", small_filesystem / "r.h5", *SHORT),
+             "cwru index": ("cwru", "index", cwru_dir, "--out", small_filesystem / "index.csv")}
+    for name, args in cases.items():
+        out = Path(args[args.index("--out") + 1])
+        code, err = run_cli(capsys, *args)
+        assert code == 1 and err == f"faultgen: error: {out}: No space left on device\n", (name, err)
+        assert not out.exists() and not list(small_filesystem.glob(".tmp-*")), name
+
+
+@pytest.mark.parametrize("case", ["folder", "under a file", "plot suffix", "plot folder"])
+def test_an_output_that_cannot_be_written_is_one_line_before_any_work(case, tmp_path, capsys):
+    """An --out that is a folder or lies under a file, a --plot matplotlib cannot draw or that is a folder:
+    one line naming the option or the file, exit 2, and nothing written (not the record before its plot)."""
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "afile").write_text("x")
+    out = {"folder": tmp_path / "adir", "under a file": tmp_path / "afile" / "r.h5"}.get(case, tmp_path / "r.h5")
+    plot = {"plot suffix": ["--plot", tmp_path / "p.xyz"], "plot folder": ["--plot", tmp_path / "adir"]}.get(case, [])
+    code, err = run_cli(capsys, "simulate", ROOT / "configs/cwru_ball.toml", "--out", out, *plot, *SHORT)
+    expected = {"folder": f"faultgen: error: --out {out}: is a folder (give a file name)\n",
+                "under a file": f"faultgen: error: {out}: cannot create its folder {tmp_path / 'afile'} (File exists)\n",
+                "plot suffix": f"faultgen: error: --plot {tmp_path / 'p.xyz'}: cannot draw a 'xyz' file (use one of ",
+                "plot folder": f"faultgen: error: --plot {tmp_path / 'adir'}: is a folder (give a file name)\n"}[case]
+    assert code == 2 and err.count("\n") == 1 and err.startswith(expected), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir", "afile"] and not list((tmp_path / "adir").iterdir())

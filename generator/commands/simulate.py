@@ -33,11 +33,13 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from ..plots import record_figure, save_figure
 
-        ch = record.channels.index("y")
+        from ..machine import accelerometer_channel
+
+        name = accelerometer_channel(record.channels)
         title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
                  f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
                  f"kinematics={cfg['model.kinematics']}")
-        save_figure(record_figure(record.signal[ch], record.fs_hz, "y", lines, title), args.plot)
+        save_figure(record_figure(record.signal[record.channels.index(name)], record.fs_hz, name, lines, title), args.plot)
     print(f"wrote {args.out}: {record.signal.shape[0]} channels x {record.signal.shape[1]} samples at "
           f"{record.fs_hz:g} Hz ({', '.join(f'{k} {f:.2f} Hz' for k, f in lines.items())})")
     return 0

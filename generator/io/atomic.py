@@ -16,6 +16,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from ..errors import DiskFullError
+
 TMP_PREFIX = ".tmp-"
 _LIVE: set[Path] = set()  # this process's temporary files not yet published or removed
 
@@ -30,11 +32,19 @@ def _umask() -> int:
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a unique temporary path beside ``path``; on success move it onto ``path``, else delete it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot create its folder {exc.filename or path.parent} ({exc.strerror})",
+                      str(path)) from exc
     # Ctrl-C and SIGTERM are held back from creating the file until it is registered (in _LIVE, for a worker's
     # stop handler) and inside the try (whose except removes it): a signal in between left it behind
     masked = _hold_signals()
-    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + path.name + ".", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + path.name + ".", dir=path.parent)
+    except OSError as exc:
+        _release_signals(masked)
+        raise _about(exc, path) from exc
     tmp = Path(tmp)
     _LIVE.add(tmp)
     try:
@@ -43,12 +53,24 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; published files get the usual permissions
         yield tmp
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        if (isinstance(exc, OSError) or is_disk_full(exc)) and not isinstance(exc, DiskFullError):
+            raise _about(exc, path) from exc
         raise
     finally:
         _LIVE.discard(tmp)
         _release_signals(masked)
+
+
+def _about(exc: BaseException, path: Path) -> OSError:
+    """``exc`` (writing the temporary file of ``path``) as an OSError about ``path`` itself: the file the
+    user named, not the temporary one.  A full disk keeps its errno (ENOSPC), whatever library raised it."""
+    if is_disk_full(exc):
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+    if isinstance(exc, OSError) and exc.errno is not None:
+        return type(exc)(exc.errno, exc.strerror, str(path))
+    return OSError(f"{path}: {exc}")
 
 
 _HELD = {signal.SIGINT, signal.SIGTERM}
