@@ -186,6 +186,23 @@ def test_spectral_model_applies_to_cwru(shard, cwru_subset, tmp_path, capsys):
     assert "records: 2, windows: 88" in capsys.readouterr().out
 
 
+def test_evaluate_cwru_records_take_ranges_and_name_what_is_not_there(model, cwru_subset, tmp_path, capsys):
+    """--records takes numbers and ranges as `faultgen cwru index` does; a number the registry does not know, or
+    whose file the folder lacks, is named (an error when none is there, else a warning)."""
+    ev = ["evaluate", "--model", str(model), "--cwru", str(cwru_subset), "--records"]
+    _one_line_error(capsys, main(ev + ["9999"]), "--records 9999: not in the CWRU registry")
+    _one_line_error(capsys, main(ev + ["109", "110"]), f"{cwru_subset}: no file of CWRU records 109, 110")
+    assert main(ev + ["169-171", "130"]) == 0
+    captured = capsys.readouterr()
+    assert "records: 2," in captured.out
+    assert f"faultgen: warning: {cwru_subset}: no file of CWRU records 169, 171, left out" in captured.err
+    idx = tmp_path / "index.csv"
+    assert main(["cwru", "index", str(cwru_subset), "--out", str(idx)]) == 0
+    capsys.readouterr()
+    _one_line_error(capsys, main(["evaluate", "--model", str(model), "--index", str(idx), "--records", "97-130"]),
+                    "--records 97-130: an index's record numbers are integers")
+
+
 def test_metrics_majority_vote_and_ties():
     classes = ("a", "b", "c")
     y = np.array([0, 0, 0, 1, 1, 1, 1])

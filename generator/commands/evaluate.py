@@ -19,7 +19,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--channel", default=None,
                    help="CWRU accelerometer: DE, FE or BA (default: each record's own end, FE for fan-end faults)")
     p.add_argument("--records", nargs="+", metavar="N", default=None,
-                   help="only the records with these numbers (an index's `record` column; CWRU record numbers)")
+                   help="only the records with these numbers (an index's `record` column; CWRU record numbers "
+                        "or ranges, e.g. 97 105-108)")
     p.add_argument("--stride", type=int, default=None, help="samples between windows (default: the model's window)")
     p.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the confusion matrix")
@@ -34,12 +35,13 @@ def run(args: argparse.Namespace) -> int:
     if args.index and args.channel:
         raise ConfigError("--channel selects a CWRU sensor; an index names each record's array itself")
     channel = check_channel(args.channel) if args.channel else None
-    records = None
-    if args.records is not None:
+    records = args.records  # CWRU record numbers or ranges (105-108), checked against the registry
+    if args.index and records is not None:
         try:
             records = [int(v) for v in args.records]
         except ValueError:
-            raise ConfigError(f"--records {' '.join(args.records)}: record numbers are integers") from None
+            raise ConfigError(f"--records {' '.join(args.records)}: an index's record numbers are integers "
+                              "(ranges select CWRU records, with --cwru)") from None
     from ..ml.evaluate import evaluate_cwru, evaluate_index, format_evaluation, write_json
 
     if args.index:

@@ -173,10 +173,12 @@ def evaluate_index(model_path: str | Path, index, stride: int | None = None, rec
 
 
 def evaluate_cwru(model_path: str | Path, directory: str | Path | None = None, channel: str | None = None,
-                  stride: int | None = None, records: Sequence[int] | None = None, batch_size: int = 256,
+                  stride: int | None = None, records: Sequence[int | str] | None = None, batch_size: int = 256,
                   warn: Callable[[str], None] | None = None) -> dict[str, Any]:
     """:func:`evaluate_index` on the index of the CWRU records of ``directory`` (default
-    :func:`generator.records.cwru.default_dir`); ``channel`` None: each record on its own end."""
+    :func:`generator.records.cwru.default_dir`); ``channel`` None: each record on its own end; ``records``:
+    record numbers or ranges (:func:`generator.records.cwru.index` names those the registry or the folder
+    lacks)."""
     from ..records import cwru
     from .train import load_checkpoint
 

@@ -404,23 +404,46 @@ def row(f: CwruFile, channel: str | None = None, base: Path | None = None) -> In
                     where=str(f.path))
 
 
-def index(directory: str | Path | None = None, channel: str | None = None, records: Iterable[int] | None = None,
-          warn: Callable[[str], None] | None = None) -> RecordIndex:
+def index(directory: str | Path | None = None, channel: str | None = None,
+          records: Iterable[int | str] | None = None, warn: Callable[[str], None] | None = None) -> RecordIndex:
     """The record index of the CWRU records in ``directory`` (default :func:`default_dir`).
 
     Each record on ``channel`` (default: its own end, see the module docstring); records without that
-    channel are left out with a note to ``warn``.
+    channel are left out with a note to ``warn``.  ``records``: record numbers or ranges (``"105-108"``,
+    :func:`generator.records.cwru_download.parse_records`); a number the registry does not know is a
+    ConfigError, one without a file in the folder a note to ``warn`` (a ConfigError naming them when the
+    folder holds none of them).
     """
     directory = Path(directory) if directory is not None else default_dir()
     warn = warn or (lambda msg: None)
+    wanted = None if records is None else _selection(records)
+    files = find_records(directory, wanted, warn=warn)
+    if wanted is not None:
+        absent = sorted(set(wanted) - {f.record.number for f in files})
+        if absent:
+            if not files:
+                raise ConfigError(f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}")
+            warn(f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}, left out")
     rows = []
-    for f in find_records(directory, records, warn=warn):
+    for f in files:
         r = row(f, channel, base=directory)
         if r is None:
             warn(f"{f.path.name}: no {check_channel(channel) if channel else f.record.end} channel, skipped")
             continue
         rows.append(r)
     return RecordIndex(rows, directory, name=str(directory))
+
+
+def _selection(records: Iterable[int | str]) -> list[int]:
+    """Record numbers of a selection (numbers or ranges), each checked against the registry."""
+    from .cwru_download import parse_records
+
+    return parse_records([str(r) for r in records])
+
+
+def _listed(numbers: Sequence[int], most: int = 8) -> str:
+    shown = ", ".join(map(str, numbers[:most]))
+    return shown + (f" and {len(numbers) - most} more" if len(numbers) > most else "")
 
 
 def load(f: CwruFile, channel: str = "DE", fs_hz: float | None = None) -> np.ndarray:
