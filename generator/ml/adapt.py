@@ -40,7 +40,8 @@ window, no overlap) and transformed as the model file says.  Methods (``--method
     ``d``-dimensional features at the pooled layer (``head.1``, d = 64), source and target windows in
     one batch (:func:`coral_loss`; the same formula as UDTL's ``loss/CORAL.py`` and skada's
     ``deepcoral_loss``, which we checked against).  It needs source data: the training corpus recorded
-    in the model file (its ``data`` paths) or ``--data DIR``; the source windows are drawn and augmented
+    in the model file (its ``data`` paths) or ``--data DIR``, at the model's rate, with its channel, records of
+    its classes at least one window long (:func:`check_source_corpus`); the source windows are drawn and augmented
     by the model's own recipe (:class:`generator.ml.train.RandomWindows`, an epoch key of its own), once
     per epoch of the adaptation.  AdaBN on the target ends it.
 
@@ -71,7 +72,9 @@ training loop, from the model's weights, with the model's recipe (window, transf
 optimiser, class weights, ensemble) except: no sim-to-real augmentation (the records are real: they
 carry what it imitates), the learning rate a tenth of the recipe's, and 32 random windows per record
 and epoch (a record or two per class would otherwise give one batch per epoch).  Flags and ``--set``
-override these.  The file records the records used (with their labels and sha256) in ``finetune``.
+override these; the options the model fixes (:data:`FINETUNE_KEEPS`) and those of a split or of grid
+windows (:data:`FINETUNE_SAMPLER`: there is no validation split, every given record is drawn from) are
+refused with one line.  The file records the records used (with their labels and sha256) in ``finetune``.
 """
 
 from __future__ import annotations
@@ -417,14 +420,15 @@ def check_source_corpus(ckpt: Mapping[str, Any], corpus) -> None:
         if missing:
             raise ConfigError(f"{s.name}: source corpus has no channel {missing[0]!r} (has {', '.join(s.channels)}), "
                               f"the model reads {', '.join(ckpt['channels'])}")
-        mine = np.isin(np.asarray(s.classes, dtype=object)[s.labels], classes) if len(s.labels) else np.zeros(0, bool)
-        if mine.any() and int(np.asarray(s.lengths)[mine].min()) < window:
-            raise ConfigError(f"{s.name}: source records of {int(np.asarray(s.lengths)[mine].min())} samples, "
-                              f"shorter than the model's {window}-sample window")
+        mine = np.asarray([s.classes[i] in classes for i in s.labels], dtype=bool)
+        shortest = int(np.asarray(s.lengths)[mine].min()) if mine.any() else window
+        if shortest < window:
+            raise ConfigError(f"{s.name}: source records of {shortest} samples, shorter than the model's "
+                              f"{window}-sample window")
         usable += int(mine.sum())
     if not usable:
-        raise ConfigError(f"{', '.join(map(str, corpus.paths or [s.name for s in corpus.sources]))}: no source records of the model's classes "
-                          f"({', '.join(classes)})")
+        names = ", ".join(map(str, corpus.paths or [s.name for s in corpus.sources]))
+        raise ConfigError(f"{names}: no source records of the model's classes ({', '.join(classes)})")
 
 
 def source_windows(ckpt: Mapping[str, Any], corpus, seed: int, epoch: int) -> tuple[np.ndarray, np.ndarray]:
