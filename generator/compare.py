@@ -115,7 +115,7 @@ def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_
     if meta is None:
         raise ConfigError(f"{cwru_path.name}: not a known CWRU record name (e.g. 105.mat, 1797_IR_7_DE12.npz)")
     real = cwru.load(cwru.CwruFile(cwru_path, meta), cwru.check_channel(cwru_channel), fs).astype(float) * G
-    bearing = "cwru-6205-2rs" if cwru_channel.upper() == "DE" else "cwru-6203-2rs"
+    bearing = meta.bearing_for(cwru.check_channel(cwru_channel)) or meta.bearing  # the faulty bearing's lines
     return {
         "fs_hz": fs,
         "sim": sim, "sim_name": f"{sim_path.name}[{record}] {params.get('fault_type')} "

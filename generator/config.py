@@ -21,6 +21,9 @@ from .params import BY_KEY, PARAMS, SECTIONS, ConfigError, lookup
 def flatten(doc: Mapping[str, Any], *, source: str = "config") -> dict[str, Any]:
     """{section: {name: v}} (plus top-level scalars) -> {"section.name": v}; unknown keys are errors."""
     flat: dict[str, Any] = {}
+    if isinstance(doc.get("sweep"), Mapping) or isinstance(doc.get("static"), Mapping):
+        raise ConfigError(f"{source}: a sweep config (it has [{'sweep' if 'sweep' in doc else 'static'}]): run it "
+                          "with faultgen sweep, or give a one-record config (configs/cwru_ball.toml, ...)")
     for name, value in doc.items():
         if isinstance(value, Mapping):
             if name not in SECTIONS:

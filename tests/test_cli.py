@@ -90,6 +90,8 @@ BAD = [
     ("unknown fault type", ["simulate", "{good}", "--set", "fault.type=crack"], "fault.type: 'crack' is not 'none', one of"),
     ("unknown section", ["simulate", "{unknown_section}"], "operatin: unknown section in"),
     ("not UTF-8", ["simulate", "{latin1}"], "latin1.toml: not UTF-8 text (byte 4: invalid start byte)"),
+    ("sweep config", ["simulate", str(ROOT / "configs/smoke.toml")], "smoke.toml: a sweep config (it has [sweep]): run "
+     "it with faultgen sweep"),
     ("no sample", ["simulate", "{good}", "--set", "signal.duration_s=1e-6"],
      "signal.duration_s = 1e-06 s: no sample at signal.fs_hz = 12000 Hz"),
 ]

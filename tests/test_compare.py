@@ -138,3 +138,13 @@ def test_a_line_narrower_than_a_bin_is_read_at_the_nearest_bin():
     amp[25] = 9.0  # the bin at 100 Hz
     assert line_snr(freqs, amp, 101.0) == 9.0
     assert line_snr(freqs[24:27], amp[24:27], 101.0) == 9.0  # no background bins within 15 %: the others
+
+
+def test_the_real_lines_are_the_faulty_bearings_on_every_channel(sim_ball, cwru_dir, tmp_path, capsys):
+    """A drive-end fault heard by the fan-end accelerometer still carries the drive-end bearing's lines."""
+    lines = {}
+    for ch in ("DE", "FE"):
+        js = tmp_path / f"{ch}.json"
+        assert faultgen("compare", sim_ball, cwru_dir / "1797_B_21_DE12.npz", "--channel", ch, "--json", js) == 0
+        lines[ch] = json.loads(js.read_text())["real"]["lines_hz"]
+    assert lines["FE"] == lines["DE"] and lines["DE"]["BPFO"] == pytest.approx(107.36, abs=0.01)  # the 6205's

@@ -457,7 +457,8 @@ def test_set_fixes_static_keys_and_replaces_top_level_keys():
 
 @pytest.mark.parametrize("override, message", [
     ("operating.sped_rpm=5", "unknown key (did you mean 'operating.speed_rpm'?)"),
-    ("operating.speed_rpm=1000", "static.operating.speed_rpm: operating.speed_rpm is also swept"),
+    ("operating.speed_rpm=1000", "--set operating.speed_rpm: operating.speed_rpm is swept in [sweep]; a --set fixes "
+     "[static] keys only"),
     ("signal.fs_hz", "--set 'signal.fs_hz': expected SECTION.KEY=VALUE"),
     ("model.slip_percent=50", "model.slip_percent"),
 ])

@@ -409,12 +409,23 @@ def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
             doc[key] = value
             continue
         section, name = key.split(".", 1)
+        if _swept(doc.get("sweep"), section, name):
+            raise ConfigError(f"--set {key}: {key} is swept in [sweep]; a --set fixes [static] keys only (edit "
+                              "[sweep] to change what is swept)")
         table = static.setdefault(section, {})
         if not isinstance(table, dict):
             raise ConfigError(f"--set {key}: static.{section} is not a table in the config")
         table[name] = value
     doc["static"] = static
     return doc
+
+
+def _swept(sweep_doc: Any, section: str, name: str) -> bool:
+    """Whether the raw ``[sweep]`` table (or one of its ``[[sweep.cases]]``) varies ``section.name``."""
+    if not isinstance(sweep_doc, Mapping):
+        return False
+    scopes = [sweep_doc] + [c for c in sweep_doc.get("cases", []) if isinstance(c, Mapping)]
+    return any(isinstance(s.get(section), Mapping) and name in s[section] for s in scopes)
 
 
 def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
