@@ -24,7 +24,7 @@ from generator.ml import CLASSES
 from generator.ml.adapt import (UNLABELLED, AdaptConfig, adabn, adapt, batch_norms, cbst_select, choose_shots,
                                 coral_loss, embedding, load_target, members, source_windows, target_index)
 from generator.ml.train import Corpus, load_checkpoint
-from generator.records.index import IndexRow
+from generator.records.index import IndexRow, read_index
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -308,6 +308,19 @@ def test_finetune_is_deterministic_and_records_its_shots(model, rig, tmp_path, c
     assert c["weights_sha256"] != ckpt["weights_sha256"]
     capsys.readouterr()
     assert main(["evaluate", "--model", str(tmp_path / "a.pt"), "--index", str(rig / "index.csv")]) == 0
+
+
+def test_finetune_says_when_a_class_has_fewer_records_than_shots(model, rig, tmp_path, capsys):
+    index = rig / "index.csv"
+    counts = {c: sum(1 for r in read_index(index).rows if r.label == c) for c in CLASSES}
+    capsys.readouterr()
+    assert main(["train", "--finetune", str(model), "--index", str(index), "--out", str(tmp_path / "t.pt"),
+                 "--shots", "99", "--epochs", "1", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    listed = ", ".join(f"{c} ({counts[c]})" for c in CLASSES if counts[c])
+    assert err == (f"faultgen: warning: {index}: fewer records than --shots 99 for {listed}: all of them are used "
+                   "(the model file lists them)\n"), err
+    assert len(load_checkpoint(tmp_path / "t.pt")[0]["finetunes"][-1]["records"]) == sum(counts.values())
 
 
 def test_a_model_file_with_retired_training_options_still_adapts_and_fine_tunes(model, rig, tmp_path, capsys):

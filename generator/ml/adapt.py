@@ -585,6 +585,13 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
     rows = choose_shots(idx.rows, classes, shots, seed)
     if not rows:
         raise ConfigError(f"{idx.name}: no records")
+    if shots is not None:
+        few = {c: n for c in classes if 0 < (n := sum(r.label == c for r in rows)) < shots}
+        if few:
+            import warnings
+
+            warnings.warn(f"{idx.name}: fewer records than --shots {shots} for " + ", ".join(
+                f"{c} ({n})" for c, n in few.items()) + ": all of them are used (the model file lists them)")
     chosen = RecordIndex(rows, idx.base, idx.name)
     nets = members(model)
     cfg = TrainConfig.from_dict(ckpt["train_config"])
