@@ -61,9 +61,9 @@ FILE_OUTPUTS = {"out": "--out", "plot": "--plot", "json": "--json"}
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse, before any work, an output file that cannot be written as asked: a path that is a folder,
-    and a ``--plot`` whose suffix matplotlib cannot write (so no other output is written before the plot
-    fails).  One ConfigError naming the option and the file."""
+    """Refuse, before any work, an output file that cannot be written as asked: a path that is a folder or
+    lies under a file, and a ``--plot`` whose format matplotlib cannot write here (so no other output is
+    written before the plot fails on those).  One ConfigError naming the option and the file."""
     from pathlib import Path
 
     from .errors import ConfigError
@@ -75,13 +75,15 @@ def check_outputs(args: argparse.Namespace) -> None:
         path = Path(value)
         if path.is_dir():
             raise ConfigError(f"{flag} {value}: is a folder (give a file name)")
+        above = next((p for p in path.parents if p.exists()), None)
+        if above is not None and not above.is_dir():
+            raise ConfigError(f"{flag} {value}: {above} is a file, not a folder")
         if attr == "plot":
-            from .plots import figure_formats
+            from .plots import figure_format, figure_formats
 
-            fmt = path.suffix.lstrip(".").lower()
-            if fmt not in figure_formats():
-                raise ConfigError(f"--plot {value}: cannot draw a {fmt or 'suffix-less'!r} file (use one of "
-                                  f"{', '.join(sorted(figure_formats()))})")
+            if figure_format(path) not in figure_formats():
+                raise ConfigError(f"--plot {value}: cannot draw a {figure_format(path)!r} file (use one of "
+                                  f"{', '.join(sorted(figure_formats()))}; no suffix: png)")
 
 
 def os_error_line(exc: OSError) -> str:
@@ -111,6 +113,11 @@ def main(argv: list[str] | None = None) -> int:
     except (SimulationError, DiskFullError) as exc:
         print(f"faultgen: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # e.g. `faultgen inspect ... | head`: the reader left, nothing to report
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:  # writing an output: a full disk (1, as the sweep says it), any other refusal (2)
         if is_disk_full(exc):
             print(f"faultgen: error: {os_error_line(exc)} (no space left on device)"
@@ -124,11 +131,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("faultgen: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # e.g. `faultgen inspect ... | head`: the reader left, nothing to report
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
     finally:
         signal.signal(signal.SIGTERM, previous_term)
         warnings.showwarning = previous_show

@@ -92,7 +92,8 @@ def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_
               cwru_channel: str = "DE") -> dict:
     """Load both signals, at the simulated rate, in m/s^2; returns a dict used by :func:`report`/plots.
 
-    ``sim_channel`` None: the record's ``sensor`` channel if it has one (``sensor.angle_deg``), else ``y``."""
+    ``sim_channel`` None: the accelerometer's (:func:`generator.machine.accelerometer_channel`: ``sensor`` if
+    the record has one, ``sensor.angle_deg``, else ``y``, else the first)."""
     from .records import cwru
     from .io.records import read_records
 

@@ -21,11 +21,19 @@ def pyplot():
     return plt
 
 
+NEEDS_TOOLS = {"pgf"}  # formats matplotlib writes only through an outside program (LaTeX)
+
+
 def figure_formats() -> set[str]:
-    """The file suffixes matplotlib can write a figure as (png, pdf, svg, ...)."""
+    """The formats matplotlib writes a figure in by itself (png, pdf, svg, ...; not pgf, which needs LaTeX)."""
     from matplotlib.backend_bases import FigureCanvasBase
 
-    return set(FigureCanvasBase.get_supported_filetypes())
+    return set(FigureCanvasBase.get_supported_filetypes()) - NEEDS_TOOLS
+
+
+def figure_format(path: str | Path) -> str:
+    """The format a figure written to ``path`` takes: its suffix, lower case; png without one."""
+    return Path(path).suffix.lstrip(".").lower() or "png"
 
 
 def save_figure(fig, path: str | Path) -> None:
@@ -33,7 +41,7 @@ def save_figure(fig, path: str | Path) -> None:
 
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=120)
+        fig.savefig(tmp, format=figure_format(path), dpi=120)
 
 
 def record_figure(signal: np.ndarray, fs_hz: float, channel: str, lines_hz: dict[str, float],

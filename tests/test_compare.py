@@ -137,7 +137,10 @@ def test_a_line_narrower_than_a_bin_is_read_at_the_nearest_bin():
     amp = np.ones_like(freqs)
     amp[25] = 9.0  # the bin at 100 Hz
     assert line_snr(freqs, amp, 101.0) == 9.0
-    assert line_snr(freqs[24:27], amp[24:27], 101.0) == 9.0  # no background bins within 15 %: the others
+    coarse, peaks = np.array([0.0, 80.0, 118.0, 300.0]), np.array([1.0, 1.0, 9.0, 1.0])
+    assert line_snr(coarse, peaks, 101.0) == 9.0  # nearest bin 118 Hz; none within 15 %: the others are its background
+    peaks[0] = 3.0
+    assert line_snr(coarse, peaks, 101.0) == 9.0  # the median of 3, 1, 1
 
 
 def test_the_real_lines_are_the_faulty_bearings_on_every_channel(sim_ball, cwru_dir, tmp_path, capsys):

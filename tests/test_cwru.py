@@ -419,3 +419,15 @@ def test_evaluate_reads_the_model_file_before_the_folder(tmp_path, monkeypatch, 
     assert main(["evaluate", "--model", str(tmp_path / "none.pt")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "none.pt: model file not found" in err
+
+
+def test_a_selection_of_records_selects_what_it_names(cwru_dir):
+    """An empty selection selects none; ``all`` selects what the folder holds without a note per absent
+    registry record; a number or range names what it selects, so its absent records get a note."""
+    notes = []
+    assert cwru.index(cwru_dir, records=[], warn=notes.append).rows == []
+    assert len(cwru.index(cwru_dir, records=["all"], warn=notes.append).rows) == len(cwru.index(cwru_dir).rows)
+    assert notes == []
+    rows = cwru.index(cwru_dir, records=["105-108"], warn=notes.append).rows  # 105 IR_7 at 1797..1730 rpm
+    assert {r.speed_rpm for r in rows} == {1797.0, 1772.0, 1750.0}
+    assert notes == [f"{cwru_dir}: no file of CWRU record 108, left out"]  # the shared folder has no 1730 rpm

@@ -372,6 +372,19 @@ def fill(folder: Path, leave_bytes: int) -> None:
     (folder / "ballast").write_bytes(b"\0" * max(0, st.f_bavail * st.f_frsize - leave_bytes))
 
 
+def test_a_plot_without_a_suffix_is_a_png_and_a_closed_pipe_is_no_error(tmp_path):
+    out = tmp_path / "r.h5"
+    res = faultgen("simulate", ROOT / "configs/cwru_ball.toml", "--out", out, *SHORT, "--plot", tmp_path / "plot")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "plot").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # `faultgen keys | head -1`: the reader leaves after one line; nothing to report, exit 0
+    proc = subprocess.Popen([sys.executable, "-m", "generator", "keys"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()
+    assert proc.wait(timeout=60) == 0 and proc.stderr.read() == b""
+
+
 def test_a_full_disk_writing_one_file_is_one_line_naming_it(small_filesystem, cwru_dir, capsys):
     """simulate's record and cwru index's CSV on a disk with 2 kB left: one line naming the file (the one the
     user gave, not the temporary one), exit 1 as the sweep's, no file and no temporary file left behind."""
@@ -385,18 +398,24 @@ def test_a_full_disk_writing_one_file_is_one_line_naming_it(small_filesystem, cw
         assert not out.exists() and not list(small_filesystem.glob(".tmp-*")), name
 
 
-@pytest.mark.parametrize("case", ["folder", "under a file", "plot suffix", "plot folder"])
+@pytest.mark.parametrize("case", ["folder", "under a file", "plot suffix", "plot folder", "plot under a file",
+                                  "plot needs LaTeX"])
 def test_an_output_that_cannot_be_written_is_one_line_before_any_work(case, tmp_path, capsys):
     """An --out that is a folder or lies under a file, a --plot matplotlib cannot draw or that is a folder:
     one line naming the option or the file, exit 2, and nothing written (not the record before its plot)."""
     (tmp_path / "adir").mkdir()
     (tmp_path / "afile").write_text("x")
     out = {"folder": tmp_path / "adir", "under a file": tmp_path / "afile" / "r.h5"}.get(case, tmp_path / "r.h5")
-    plot = {"plot suffix": ["--plot", tmp_path / "p.xyz"], "plot folder": ["--plot", tmp_path / "adir"]}.get(case, [])
+    plot = {"plot suffix": ["--plot", tmp_path / "p.xyz"], "plot folder": ["--plot", tmp_path / "adir"],
+            "plot under a file": ["--plot", tmp_path / "afile" / "p.png"],
+            "plot needs LaTeX": ["--plot", tmp_path / "p.pgf"]}.get(case, [])
     code, err = run_cli(capsys, "simulate", ROOT / "configs/cwru_ball.toml", "--out", out, *plot, *SHORT)
     expected = {"folder": f"faultgen: error: --out {out}: is a folder (give a file name)\n",
-                "under a file": f"faultgen: error: {out}: cannot create its folder {tmp_path / 'afile'} (File exists)\n",
+                "under a file": f"faultgen: error: --out {out}: {tmp_path / 'afile'} is a file, not a folder\n",
                 "plot suffix": f"faultgen: error: --plot {tmp_path / 'p.xyz'}: cannot draw a 'xyz' file (use one of ",
-                "plot folder": f"faultgen: error: --plot {tmp_path / 'adir'}: is a folder (give a file name)\n"}[case]
+                "plot folder": f"faultgen: error: --plot {tmp_path / 'adir'}: is a folder (give a file name)\n",
+                "plot under a file": f"faultgen: error: --plot {tmp_path / 'afile' / 'p.png'}: {tmp_path / 'afile'} is a "
+                                     "file, not a folder\n",
+                "plot needs LaTeX": f"faultgen: error: --plot {tmp_path / 'p.pgf'}: cannot draw a 'pgf' file (use one of "}[case]
     assert code == 2 and err.count("\n") == 1 and err.startswith(expected), err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["adir", "afile"] and not list((tmp_path / "adir").iterdir())

@@ -470,6 +470,16 @@ def test_set_errors_are_one_line_with_exit_2(override, message, tmp_path, capsys
     assert not out.exists()
 
 
+@pytest.mark.parametrize("key", ["operating.speed_rpm", "signal.snr_db"])
+def test_set_of_a_zipped_or_drawn_key_names_the_set(key, tmp_path, capsys):
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(TINY)
+    assert faultgen("sweep", cfg, "--dry-run", "--set", f"{key}=1000") == 2
+    err = capsys.readouterr().err
+    assert err == (f"faultgen: error: {cfg}: --set {key}: {key} is swept in [sweep]; a --set fixes [static] keys only "
+                   "(edit [sweep] to change what is swept)\n"), err
+
+
 def test_dry_run_with_set(capsys):
     assert faultgen("sweep", ROOT / "configs/smoke.toml", "--set", "signal.duration_s=0.2", "--dry-run") == 0
     assert "2400 samples at 12000 Hz" in capsys.readouterr().out

@@ -338,12 +338,11 @@ def fit(sampler, config: TrainConfig, arch: dict, class_weights: torch.Tensor | 
 
 
 def default_channels(ds_channels: Sequence[str]) -> list[str]:
-    """The accelerometer's channel (``sensor``; ``y``, the load direction, in corpora written before the
-    sensor chain had an axis), else the first."""
-    for name in ("sensor", "y"):
-        if name in ds_channels:
-            return [name]
-    return [ds_channels[0]]
+    """The accelerometer's channel (:func:`generator.machine.accelerometer_channel`: ``sensor``; ``y``, the
+    load direction, in corpora written before the sensor chain had an axis; else the first)."""
+    from ..machine import accelerometer_channel
+
+    return [accelerometer_channel(list(ds_channels))]
 
 
 def training_channels(config: TrainConfig, sources: Sequence) -> list[str]:

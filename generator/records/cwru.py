@@ -411,15 +411,16 @@ def index(directory: str | Path | None = None, channel: str | None = None,
     Each record on ``channel`` (default: its own end, see the module docstring); records without that
     channel are left out with a note to ``warn``.  ``records``: record numbers or ranges (``"105-108"``,
     :func:`generator.records.cwru_download.parse_records`); a number the registry does not know is a
-    ConfigError, one without a file in the folder a note to ``warn`` (a ConfigError naming them when the
-    folder holds none of them).
+    ConfigError; a number named by a number or a range (not by ``all``) without a file in the folder is a
+    note to ``warn`` (a ConfigError naming them when the folder holds none of the selection).  An empty
+    selection selects no record.
     """
     directory = Path(directory) if directory is not None else default_dir()
     warn = warn or (lambda msg: None)
-    wanted = None if records is None else _selection(records)
+    wanted, named = (None, []) if records is None else _selection(records)
     files = find_records(directory, wanted, warn=warn)
     if wanted is not None:
-        absent = sorted(set(wanted) - {f.record.number for f in files})
+        absent = sorted(set(named) - {f.record.number for f in files})
         if absent:
             if not files:
                 raise ConfigError(f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}")
@@ -434,11 +435,17 @@ def index(directory: str | Path | None = None, channel: str | None = None,
     return RecordIndex(rows, directory, name=str(directory))
 
 
-def _selection(records: Iterable[int | str]) -> list[int]:
-    """Record numbers of a selection (numbers or ranges), each checked against the registry."""
+def _selection(records: Iterable[int | str]) -> tuple[list[int], list[int]]:
+    """(the record numbers of a selection of numbers, ranges or ``all``, each checked against the registry;
+    those named by a number or a range, whose absence from a folder is worth a word: not ``all``'s).  An empty
+    selection selects none."""
     from .cwru_download import parse_records
 
-    return parse_records([str(r) for r in records])
+    specs = [str(r) for r in records]
+    if not specs:
+        return [], []
+    named = [s.strip() for spec in specs for s in spec.split(",") if s.strip() and s.strip() != "all"]
+    return parse_records(specs), parse_records(named) if named else []
 
 
 def _listed(numbers: Sequence[int], most: int = 8) -> str:

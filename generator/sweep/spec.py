@@ -399,8 +399,8 @@ OVERRIDABLE_TOP = tuple(k for k in TOP_KEYS if k not in ("description", "static"
 
 def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
     """``--set KEY=VALUE`` on a parsed sweep config: a top-level key (seed, name, records, ...) replaces
-    its value, a registry key sets (or replaces) that key in ``[static]``.  A key that [sweep] varies
-    cannot be fixed this way (parse_spec says so)."""
+    its value, a registry key sets (or replaces) that key in ``[static]``.  A key that [sweep] varies (an
+    axis, a zip group, a case) cannot be fixed this way: one ConfigError naming the --set."""
     doc = dict(doc)
     static = {k: dict(v) if isinstance(v, Mapping) else v for k, v in doc.get("static", {}).items()}
     for text in overrides:
@@ -425,6 +425,9 @@ def _swept(sweep_doc: Any, section: str, name: str) -> bool:
     if not isinstance(sweep_doc, Mapping):
         return False
     scopes = [sweep_doc] + [c for c in sweep_doc.get("cases", []) if isinstance(c, Mapping)]
+    for s in list(scopes):
+        zipped = s.get("zip", [])
+        scopes += [g for g in (zipped if isinstance(zipped, list) else [zipped]) if isinstance(g, Mapping)]
     return any(isinstance(s.get(section), Mapping) and name in s[section] for s in scopes)
 
 
@@ -432,9 +435,10 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
     """Read a sweep TOML file, with ``--set`` overrides (:func:`apply_overrides`); errors are one line
     starting with the file name."""
     path = Path(path)
-    doc = apply_overrides(read_toml(path), overrides)
+    doc = read_toml(path)
     try:
-        return dataclasses.replace(parse_spec(doc, default_name=path.stem), source=str(path))
+        return dataclasses.replace(parse_spec(apply_overrides(doc, overrides), default_name=path.stem),
+                                   source=str(path))
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 
