@@ -74,7 +74,7 @@ def sweep(config: str | Path | Mapping[str, Any], out: str | Path | None = None,
     from .sweep.run import run_sweep
     from .sweep.spec import load_spec, parse_spec, apply_overrides
 
-    items = [f"{k}={_toml_value(v)}" for k, v in (overrides or {}).items()]
+    items = [f"{k}={_toml_value(k, v)}" for k, v in (overrides or {}).items()]
     if isinstance(config, (str, Path)):
         spec = load_spec(config, items)
     elif isinstance(config, Mapping):
@@ -88,15 +88,16 @@ def sweep(config: str | Path | Mapping[str, Any], out: str | Path | None = None,
                      progress=progress)
 
 
-def _toml_value(value: Any) -> str:
-    """A Python value as the TOML text ``--set`` reads (strings quoted, booleans lower case)."""
+def _toml_value(key: str, value: Any) -> str:
+    """The override ``key = value`` as the TOML text ``--set`` reads (strings quoted, booleans lower case)."""
     import json
 
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float, str)):
         return json.dumps(value)
-    raise ConfigError(f"override {value!r}: expected a number, a string or a boolean")
+    raise ConfigError(f"{key} = {value!r}: a sweep override is a number, a string or a boolean"
+                      + (" (a sweep cannot unset a key: leave it out of the config)" if value is None else ""))
 
 
 def read_records(path: str | Path, *, signals: bool = True) -> dict[str, Any]:

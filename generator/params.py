@@ -354,7 +354,8 @@ def defaults() -> dict[str, Any]:
 
 def markdown_table() -> str:
     """The registry as a Markdown table (used for the docs)."""
-    rows = ["| key | type | default | unit | range | help |", "| --- | --- | --- | --- | --- | --- |"]
+    rows = ["| key | type | default | unit | range | `params/` column | help |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
     for p in PARAMS:
-        rows.append(f"| `{p.key}` | {p.kind} | {p.default!r} | {p.unit} | {p.range_text()} | {p.help} |")
+        rows.append(f"| `{p.key}` | {p.kind} | {p.default!r} | {p.unit} | {p.range_text()} | `{p.column}` | {p.help} |")
     return "\n".join(rows)

@@ -114,8 +114,10 @@ def test_sweep_from_a_path_with_overrides_is_the_cli_corpus(tmp_path):
 def test_sweep_mistakes_are_one_config_error(tmp_path):
     with pytest.raises(ConfigError, match="static.signal.fs_hx: unknown key"):
         generator.sweep({**SWEEP, "static": {"signal": {"fs_hx": 1}}}, tmp_path / "x", progress=False)
-    with pytest.raises(ConfigError, match="override"):
+    with pytest.raises(ConfigError, match=r"^seed = \[1, 2\]: a sweep override is a number, a string or a boolean$"):
         generator.sweep(SWEEP, tmp_path / "x", overrides={"seed": [1, 2]}, progress=False)
+    with pytest.raises(ConfigError, match=r"^signal.snr_db = None: .* \(a sweep cannot unset a key: leave it out"):
+        generator.sweep(SWEEP, tmp_path / "x", overrides={"signal.snr_db": None}, progress=False)
 
 
 def test_read_records_of_a_folder_and_of_a_damaged_file(tmp_path):
@@ -132,3 +134,6 @@ def test_window_dataset_from_the_package_face(tmp_path):
     ds = generator.ml.WindowDataset(tmp_path, window=256)
     assert ds.n_records == 4 and len(ds) == 4 * (600 // 256)
     assert ds[0]["x"].shape == (2, 256)
+    with pytest.warns(UserWarning, match=r"^4 of 4 records are shorter than the 1024-sample window \(shortest 600 "
+                                         r"samples\): they give no window; the dataset is empty$"):
+        assert len(generator.ml.WindowDataset(tmp_path, window=1024)) == 0  # said, not silent

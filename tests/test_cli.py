@@ -136,11 +136,12 @@ def test_keys_lists_the_registry():
     for p in PARAMS:
         assert p.key in res.stdout
     # the ranges say what the checks accept
-    assert "seed = 0  (>= 0 and <= 9223372036854775807)" in res.stdout
-    assert "transfer.housing = False  (true or false)" in res.stdout
-    assert "acquisition.bits = 0  (0 (off), or 2 to 32)" in res.stdout
+    assert "seed = 0  (>= 0 and <= 9223372036854775807)  -> params/seed" in res.stdout
+    assert "transfer.housing = False  (true or false)  -> params/housing" in res.stdout
+    assert "acquisition.bits = 0  (0 (off), or 2 to 32)  -> params/acquisition_bits" in res.stdout
     assert ("fault.type = 'none'  ('none', or distinct ones of 'outer_race', 'inner_race', 'ball' joined by "
-            "'+')") in res.stdout
+            "'+')  -> params/fault_type") in res.stdout
+    assert "fault.size_mm [mm] = 0.0  (>= 0 and <= 100)  -> params/defect_size_mm" in res.stdout
     assert "(any)" not in res.stdout
 
 

@@ -269,7 +269,9 @@ def test_window_dataset_reads_an_index_for_training(tmp_path):
     with pytest.raises(ConfigError, match=r"short.csv row 6 \(short.npy\): 1000 samples at 12000 Hz, shorter than "
                                           "one 2048-sample window"):
         WindowDataset(tmp_path / "short.csv", window=2048)
-    kept = WindowDataset(tmp_path / "short.csv", window=2048, short="skip")
+    with pytest.warns(UserWarning, match=r"^1 of 5 records are shorter than the 2048-sample window \(shortest 1000 "
+                                         r"samples\): they give no window$"):
+        kept = WindowDataset(tmp_path / "short.csv", window=2048, short="skip")
     assert kept.records["n_windows"].tolist() == [5] * 4 + [0]
 
 

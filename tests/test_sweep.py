@@ -605,3 +605,43 @@ def test_the_progress_bar_counts_records(tiny_cfg, tmp_path, capsys):
     assert faultgen("sweep", tiny_cfg, "--out", tmp_path / "c", "--jobs", "2") == 0
     err = capsys.readouterr().err
     assert f"{N_TINY}/{N_TINY}" in err
+
+
+MIXED = """
+name = "mixed"
+seed = 1
+shard_size = 2
+
+[static]
+signal.duration_s = 0.05
+model.settle_s = 0.01
+
+[[sweep.cases]]
+signal.noise_rms = 0.0
+
+[[sweep.cases]]
+{second}
+"""
+
+
+def test_a_corpus_has_one_channel_layout(tmp_path, capsys):
+    """sensor.angle_deg set at some points only would give shards of records with other channels than their
+    shard says: refused before anything is simulated, naming both points."""
+    cfg = tmp_path / "mixed.toml"
+    cfg.write_text(MIXED.format(second="sensor.angle_deg = 90"))
+    assert faultgen("sweep", cfg, "--out", tmp_path / "out", "--quiet") == 2
+    err = capsys.readouterr().err
+    assert err == (f"faultgen: error: {cfg}: sweep point 1 (sensor.angle_deg=90.0): channels cross, sensor, point 0's "
+                   "are x, y (sensor.angle_deg set at some points only): a corpus has one channel layout; set it for "
+                   "every point or for none\n"), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_text_key_set_for_some_records_of_a_shard_is_empty_for_the_others(tmp_path):
+    bg = tmp_path / "bg.npz"
+    np.savez(bg, signal=np.random.default_rng(0).standard_normal(6000), fs_hz=12000.0)
+    cfg = tmp_path / "mixed.toml"
+    cfg.write_text(MIXED.format(second=f'signal.background_file = "{bg}"'))
+    assert faultgen("sweep", cfg, "--out", tmp_path / "out", "--quiet") == 0
+    rec = read_records(tmp_path / "out" / "shard-00000.h5")
+    assert [str(v) for v in rec["params"]["background_file"]] == ["", str(bg)]

@@ -1,10 +1,11 @@
-"""``faultgen keys``: every config key with its unit, default, range and help (from the registry)."""
+"""``faultgen keys``: every config key with its unit, default, range, help and ``params/`` column (from the
+registry)."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "list every config key with unit, default, valid range and help"
+HELP = "list every config key with unit, default, valid range, help and its params/ column in a record file"
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -19,5 +20,5 @@ def run(args: argparse.Namespace) -> int:
         return 0
     for prm in PARAMS:
         unit = f" [{prm.unit}]" if prm.unit else ""
-        print(f"{prm.key}{unit} = {prm.default!r}  ({prm.range_text()})\n    {prm.help}")
+        print(f"{prm.key}{unit} = {prm.default!r}  ({prm.range_text()})  -> params/{prm.column}\n    {prm.help}")
     return 0

@@ -33,8 +33,12 @@ FILE_TYPE = "faultgen-records"
 
 
 def _column_array(values: Sequence[Any]) -> np.ndarray:
+    """One ``params/`` column: strings (an unset value among them: ""), booleans, integers, else float64
+    (an unset value: NaN)."""
     if all(isinstance(v, str) for v in values):
         return np.array(values, dtype=object)
+    if any(isinstance(v, str) for v in values) and all(v is None or isinstance(v, str) for v in values):
+        return np.array(["" if v is None else v for v in values], dtype=object)
     if all(isinstance(v, (bool, np.bool_)) for v in values):
         return np.array(values, dtype=bool)
     if all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in values):

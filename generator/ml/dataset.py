@@ -262,6 +262,13 @@ class WindowDataset(Dataset):
         self._build_records()
         if short == "error":
             refuse_unusable_records(self, classes=False)  # an unknown class was refused above, or is skipped
+        short_ones = (self.records["n_windows"] == 0) & (self.records["label"] >= 0)
+        if short_ones.any():  # shard records (or index rows with short="skip"): kept, but said once
+            import warnings
+
+            warnings.warn(f"{int(short_ones.sum())} of {len(short_ones)} records are shorter than the {self.window}-"
+                          f"sample window (shortest {int(self.records['length'][short_ones].min())} samples): they "
+                          "give no window" + ("; the dataset is empty" if not self._win_end[-1:].sum() else ""))
         self._build_targets(target)
         if self.transform.needs_speed and "speed_rpm" not in self.records:
             raise ConfigError("the order-spectrum transform needs a speed_rpm column")

@@ -105,21 +105,31 @@ def _points(spec: SweepSpec) -> Iterator[dict[str, Any]]:
 def plan(spec: SweepSpec) -> Plan:
     """Expand a spec into its records; an impossible point raises ConfigError naming it, or is skipped
     and listed (``on_invalid = "skip"``)."""
+    from ..machine import channels
     from ..simulate import check, prepare  # the physics' input checks
 
     where = f"{spec.source}: " if spec.source else ""
 
     points, point_ids, repeats, skipped = [], [], [], []
     case_of = [c for c in spec.cases for _ in range(c.n_points)]
+    layout = None  # (channel names, the point that set them): one layout per corpus (its shards' channels)
     for index, point in enumerate(_points(spec)):
         try:
-            check(resolve({**spec.static, **point}))
+            cfg = resolve({**spec.static, **point})
+            check(cfg)
         except ConfigError as exc:
             if spec.on_invalid == "error":
                 raise ConfigError(f"{where}sweep point {index} ({point_label(point)}): {exc} "
                                   "(on_invalid = \"skip\" skips such points)") from None
             skipped.append({"point": index, "params": point, "reason": str(exc)})
             continue
+        names = channels(cfg)
+        if layout is None:
+            layout = (names, index)
+        elif names != layout[0]:
+            raise ConfigError(f"{where}sweep point {index} ({point_label(point)}): channels {', '.join(names)}, "
+                              f"point {layout[1]}'s are {', '.join(layout[0])} (sensor.angle_deg set at some points "
+                              "only): a corpus has one channel layout; set it for every point or for none")
         points.append(point)
         point_ids.append(index)
         repeats.append(case_of[index].repeats)

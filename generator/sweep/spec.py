@@ -12,7 +12,7 @@ Layout of a sweep config (every key and value is checked against :mod:`generator
     [static]                # one value per key, section tables or dotted keys
     signal.fs_hz = 12000
 
-    [sweep]                 # the axes, crossed with each other (first axis varies slowest)
+    [sweep]                 # the axes, crossed (first varies slowest; a section's dotted keys stay together)
     operating.speed_rpm = [1730, 1750, 1797]                 # a list
     operating.radial_load_n = {start = 0, stop = 1500, num = 4}  # a range (log = true: geometric)
     signal.snr_db = {uniform = [0, 30]}                      # a random draw (also loguniform, choice)
