@@ -134,6 +134,5 @@ def test_window_dataset_from_the_package_face(tmp_path):
     ds = generator.ml.WindowDataset(tmp_path, window=256)
     assert ds.n_records == 4 and len(ds) == 4 * (600 // 256)
     assert ds[0]["x"].shape == (2, 256)
-    with pytest.warns(UserWarning, match=r"^4 of 4 records are shorter than the 1024-sample window \(shortest 600 "
-                                         r"samples\): they give no window; the dataset is empty$"):
-        assert len(generator.ml.WindowDataset(tmp_path, window=1024)) == 0  # said, not silent
+    with pytest.raises(ConfigError, match=r"^records of 600 samples are shorter than the 1024-sample window$"):
+        generator.ml.WindowDataset(tmp_path, window=1024)  # no record gives a window: said, not an empty dataset

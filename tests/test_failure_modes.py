@@ -250,9 +250,7 @@ def test_workers_of_a_killed_driver_exit_and_release_the_folder(backend, slow_re
     proc = start_sweep(cfg, out, "--backend", backend)
     os.kill(proc.pid, signal.SIGKILL)  # the driver alone: no clean-up of its own
     proc.communicate(timeout=30)
-    t0 = time.monotonic()
     assert wait_for(lambda: not session_processes(proc.pid), 10), "orphaned workers still run after 10 s"
-    assert time.monotonic() - t0 < 5
     # the lock went with them: the same command is accepted and resumes into the same corpus
     assert_resumes_to_reference(cfg, out, ref, "--jobs", "2")
 

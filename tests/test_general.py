@@ -89,8 +89,9 @@ def test_ball_wander_against_the_slow_reference():
 
 def test_slip_offsets_are_used():
     model = simulate.prepare(load_config("cwru_ball", "model.slip_percent=5"))
-    walk = simulate.slip_walk(model, 1e3)
-    assert np.std(np.diff(walk)) == pytest.approx(model.slip_sigma, rel=0.2)
+    walk = simulate.slip_walk(model, 1e5)  # about 60000 ball passages: the step spread to 0.3 % (1 sigma)
+    # model.slip_percent: the interval between ball passes, 2 pi / N of cage angle, varies by 5 % (N = 9)
+    assert np.std(np.diff(walk)) == pytest.approx(0.05 * 2 * np.pi / 9, rel=0.015)
     still = simulate.prepare(load_config("cwru_ball", "model.slip_percent=0"))
     a = simulate.run_general_kernel(model, 3000)
     b = simulate.run_general_kernel(still, 3000)

@@ -197,7 +197,8 @@ def test_the_shaft_comb_has_lines_at_shaft_harmonics_shaped_by_its_mode():
     fr = cfg["operating.speed_rpm"] / 60
     assert np.std(x) == pytest.approx(1.0, rel=1e-2)
     amp = np.array([2 * abs(np.mean(x * np.exp(-2j * np.pi * k * fr * t))) for k in range(1, 41)])
-    b = np.abs(background.comb_weights(cfg, fr))
+    r = np.arange(1, 41) * fr / 600.0  # the band-pass mode's |B| = 2 zeta r / |1 - r^2 + 2 i zeta r|, zeta 0.1
+    b = 0.2 * r / np.sqrt((1 - r * r) ** 2 + (0.2 * r) ** 2)
     assert np.allclose(amp / amp.max(), b / b.max(), atol=5e-3)
     k0 = int(np.argmax(amp)) + 1
     assert abs(k0 * fr - 600.0) < fr  # the strongest harmonic is the one nearest the mode

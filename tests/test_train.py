@@ -244,7 +244,8 @@ def test_bad_inputs_are_one_line_errors(model, cwru_subset, shard, tmp_path, cap
     _one_line_error(capsys, main(tr + [str(shard), "--transform", "wavelet"]), "transform 'wavelet': unknown")
     _one_line_error(capsys, main(tr + [str(shard), "--channel", "z"]), "no channel 'z'")
     _one_line_error(capsys, main(tr + [str(shard), "--epochs", "0"]), "--epochs 0: must be at least 1")
-    _one_line_error(capsys, main(tr + [str(shard), "--window", "50000"]), "no training windows")
+    _one_line_error(capsys, main(tr + [str(shard), "--window", "50000"]),
+                    "records of 12000 samples are shorter than the 50000-sample window")
     assert not (tmp_path / "m.pt").exists()
     with pytest.raises(ConfigError):
         TrainConfig(val_fraction=1.0).check()

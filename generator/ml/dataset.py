@@ -224,7 +224,9 @@ class WindowDataset(Dataset):
         (they stay in ``records`` with label -1 and no windows; ``n_skipped`` counts them).
     short : what to do with a record of an index source shorter than one window: ``"error"`` (a one-line
         ConfigError naming the index and row, :func:`refuse_unusable_records`) or ``"skip"`` (it stays in
-        ``records`` with no windows).  Shard records are never refused for it.
+        ``records`` with no windows).  Shard records are never refused for it, but said (a warning); when no
+        record gives a window at all, ``"error"`` raises one ConfigError ("records of N samples are shorter
+        than the W-sample window") instead of making an empty dataset.
     """
 
     def __init__(self, sources, window: int = 2048, stride: int | None = None, target: str | Sequence[str] = "label",
@@ -263,6 +265,9 @@ class WindowDataset(Dataset):
         if short == "error":
             refuse_unusable_records(self, classes=False)  # an unknown class was refused above, or is skipped
         short_ones = (self.records["n_windows"] == 0) & (self.records["label"] >= 0)
+        if short_ones.any() and short == "error" and short_ones.sum() == (self.records["label"] >= 0).sum():
+            raise ConfigError(f"records of {int(self.records['length'][short_ones].max())} samples are shorter than "
+                              f"the {self.window}-sample window")  # none gives a window: nothing to read
         if short_ones.any():  # shard records (or index rows with short="skip"): kept, but said once
             import warnings
 
