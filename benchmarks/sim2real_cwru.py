@@ -85,43 +85,6 @@ def evaluation_channel(end: str) -> str | None:
     return None if end == "DE" else end
 
 
-def speed_of(r: dict) -> int:
-    """A per-record result's speed for the tables: the CWRU table's nominal speed (a .mat file's own RPM
-    value differs from it by a few rpm)."""
-    return round(r.get("speed_rpm_nominal") or r["speed_rpm"])
-
-
-def table(per_record: list[dict], classes=CLASSES) -> tuple[list[str], dict]:
-    """Rows per speed and class: window recall (windows right / windows), record recall (votes right)."""
-    rows, summary = [], {}
-    head = f"{'speed':>6} {'class':<11} {'records':>7} {'windows':>8} {'window recall':>14} {'record recall':>14}"
-    rows.append(head)
-    speeds = sorted({speed_of(r) for r in per_record}, reverse=True)
-    groups = [(s, [r for r in per_record if speed_of(r) == s]) for s in speeds]
-    groups.append(("all", per_record))
-    for speed, recs in groups:
-        recalls, rec_recalls = [], []
-        for c in classes:
-            rc = [r for r in recs if r["class"] == c]
-            if not rc:
-                continue
-            win = sum(r["windows"] for r in rc)
-            right = sum(r["window_accuracy"] * r["windows"] for r in rc)
-            good = sum(bool(r["correct"]) for r in rc)
-            recalls.append(right / win)
-            rec_recalls.append(good / len(rc))
-            summary[f"{speed}/{c}"] = {"records": len(rc), "windows": win, "window_recall": right / win,
-                                       "record_recall": good / len(rc)}
-            rows.append(f"{speed:>6} {c:<11} {len(rc):>7} {win:>8} {right / win:>14.3f} {good:>8}/{len(rc):<5}")
-        if recalls:
-            summary[f"{speed}/macro"] = {"window_recall": float(np.mean(recalls)),
-                                         "record_recall": float(np.mean(rec_recalls))}
-            rows.append(f"{speed:>6} {'macro':<11} {'':>7} {'':>8} {np.mean(recalls):>14.3f} "
-                        f"{np.mean(rec_recalls):>14.3f}")
-        rows.append("")
-    return rows, summary
-
-
 def simulate_corpus(config: Path, out: Path, jobs: int, quick: bool, preset: str | None = None) -> float:
     """Sweep ``config`` into ``out`` (``preset``: another bearing preset for every record)."""
     from generator.sweep import load_spec, parse_spec, run_sweep
@@ -296,7 +259,7 @@ def run_seed(args, files: list, data, sim, cfg, model_path: Path, timings: dict)
     :class:`generator.ml.train.Corpus`; ``sim``: its records in memory), evaluate it on ``files`` (and, unless
     ``--tune``, train and evaluate the real-to-real reference with the same seed); print the reports; return
     the results."""
-    from generator.ml.evaluate import evaluate_cwru, format_evaluation
+    from generator.ml.evaluate import evaluate_cwru, format_by_speed, format_evaluation
     from generator.ml.train import train
 
     seed = cfg.seed
@@ -319,10 +282,8 @@ def run_seed(args, files: list, data, sim, cfg, model_path: Path, timings: dict)
     tuning = "1797 rpm: tuning; 1772, 1750 rpm: untouched" if args.end == "DE" else "none used for tuning"
     print(format_evaluation(res, title=f"sim2real (seed {seed}): synthetic training only, {len(res['per_record'])} real "
                                    f"CWRU {END_NAME[args.end]} records ({tuning})"))
-    rows, summary = table(res["per_record"])
-    print("\nper speed and class (window recall = share of windows right; record recall = majority votes right)")
-    print("\n".join(rows))
-    out = {"seed": seed, "sim2real": res, "tables": summary, "sim2real_config": ckpt["train_config"]}
+    print("\n" + format_by_speed(res["by_speed"]))
+    out = {"seed": seed, "sim2real": res, "tables": res["by_speed"], "sim2real_config": ckpt["train_config"]}
     if args.tune:
         print("per record (votes: " + ", ".join(cfg.classes) + ")")
         for r in res["per_record"]:

@@ -20,7 +20,8 @@ from generator.records.index import G, parse_index, read_index
 from generator.records.source import IndexSource
 
 FS = 12000.0
-JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record"}
+JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record",
+             "by_speed"}
 
 
 def sig(n: int, seed: int = 0) -> np.ndarray:

@@ -13,7 +13,7 @@ import torch
 from generator.cli import main
 from generator.errors import ConfigError
 from generator.ml import CLASSES, transforms as T
-from generator.ml.evaluate import metrics
+from generator.ml.evaluate import by_speed, format_by_speed, metrics
 from generator.ml.options import FIELDS, RECIPES, TrainConfig, resolve
 from generator.ml.train import (MODEL_FORMAT_VERSION, GridWindows, fit, load_checkpoint, outside_training_domain,
                                 save_checkpoint, train)
@@ -22,7 +22,8 @@ import fixtures as toy
 
 from test_cwru import write_mat  # the real-records fixture cwru_dir is in tests/conftest.py
 
-JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record"}
+JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record",
+             "by_speed"}
 
 
 @pytest.fixture(scope="module")
@@ -163,6 +164,10 @@ def test_evaluate_on_real_records_and_a_mat_fixture(model, cwru_subset, tmp_path
     assert r["accuracy"] == pytest.approx(np.trace(conf) / conf.sum())
     recall = [conf[i, i] / conf[i].sum() for i in range(3)]
     assert r["macro_accuracy"] == pytest.approx(np.mean(recall))  # ball has no windows: left out
+    assert r["by_speed"]["all/macro"]["window_recall"] == pytest.approx(r["macro_accuracy"])
+    assert main(["evaluate", "--model", str(model), "--cwru", str(cwru_subset), "--by-speed"]) == 0
+    out = capsys.readouterr().out
+    assert "per speed and class" in out and "  1797 normal" in out and "   all macro" in out
     assert r["per_class"]["ball"]["recall"] is None and r["per_class"]["ball"]["records"] == 0
     assert r["record_accuracy"] == pytest.approx(np.mean([p["correct"] for p in r["per_record"]]))
     for p in r["per_record"]:
@@ -201,6 +206,29 @@ def test_evaluate_cwru_records_take_ranges_and_name_what_is_not_there(model, cwr
     capsys.readouterr()
     _one_line_error(capsys, main(["evaluate", "--model", str(model), "--index", str(idx), "--records", "97-130"]),
                     "--records 97-130: an index's record numbers are integers")
+
+
+def test_by_speed_counts_windows_and_votes_per_speed_and_class():
+    """Hand-counted: at 1797 rpm a normal record (10 of 10 windows right) and two ball records (3 of 4 right:
+    correct; 1 of 4: wrong); at 1750 rpm one ball record (2 of 4, called wrong).  The table's speed is the
+    nominal one where the index has it (1796.8 rpm -> 1797)."""
+    recs = [{"class": "normal", "windows": 10, "window_accuracy": 1.0, "correct": True, "speed_rpm": 1796.8,
+             "speed_rpm_nominal": 1797.0},
+            {"class": "ball", "windows": 4, "window_accuracy": 0.75, "correct": True, "speed_rpm": 1797.0},
+            {"class": "ball", "windows": 4, "window_accuracy": 0.25, "correct": False, "speed_rpm": 1797.0},
+            {"class": "ball", "windows": 4, "window_accuracy": 0.5, "correct": False, "speed_rpm": 1750.0}]
+    tab = by_speed({"classes": list(CLASSES), "per_record": recs})
+    assert list(tab) == ["1797/normal", "1797/ball", "1797/macro", "1750/ball", "1750/macro", "all/normal", "all/ball",
+                         "all/macro"]
+    assert tab["1797/ball"] == {"records": 2, "windows": 8, "window_recall": 0.5, "record_recall": 0.5}
+    assert tab["1797/macro"] == {"window_recall": 0.75, "record_recall": 0.75}
+    assert tab["1750/macro"] == {"window_recall": 0.5, "record_recall": 0.0}
+    assert tab["all/ball"] == {"records": 3, "windows": 12, "window_recall": 0.5, "record_recall": pytest.approx(1 / 3)}
+    text = format_by_speed(tab)
+    import re
+
+    assert re.search(r"^ +1797 ball +2 +8 +0\.500 +1/2 *$", text, re.M), text
+    assert re.search(r"^ +all macro +0\.750 +0\.667$", text, re.M), text
 
 
 def test_metrics_majority_vote_and_ties():

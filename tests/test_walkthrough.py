@@ -43,7 +43,8 @@ SCALE_DOWN = {  # appended to the README's command lines (everything else is as 
     "evaluate": [],
 }
 TINY_TRAIN = "[train]\nepochs = 1\nmembers = 2\nwindows_per_record = 1\n"
-JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record"}
+JSON_KEYS = {"accuracy", "macro_accuracy", "record_accuracy", "per_class", "classes", "confusion", "per_record",
+             "by_speed"}
 
 # the user's edits of the template: their bearing (not a preset's geometry), rate and speed range
 MY_BEARING = {"n_balls": 8, "ball_diameter_mm": 10.0, "pitch_diameter_mm": 44.0, "outer_diameter_mm": 62.0,

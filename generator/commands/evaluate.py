@@ -1,4 +1,5 @@
-"""``faultgen evaluate --model MODEL.pt (--index INDEX.csv | --cwru DIR) [--records N ...] [--json FILE] [--plot FILE.png]``."""
+"""``faultgen evaluate --model MODEL.pt (--index INDEX.csv | --cwru DIR) [--records N ...] [--by-speed] [--json FILE]
+[--plot FILE.png]``."""
 
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="only the records with these numbers (an index's `record` column; CWRU record numbers "
                         "or ranges, e.g. 97 105-108)")
     p.add_argument("--stride", type=int, default=None, help="samples between windows (default: the model's window)")
+    p.add_argument("--by-speed", action="store_true",
+                   help="also print window and record recall per speed and class (the JSON always has by_speed)")
     p.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
     p.add_argument("--plot", metavar="FILE.png", help="draw the confusion matrix")
 
@@ -42,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"--records {' '.join(args.records)}: an index's record numbers are integers "
                               "(ranges select CWRU records, with --cwru)") from None
-    from ..ml.evaluate import evaluate_cwru, evaluate_index, format_evaluation, write_json
+    from ..ml.evaluate import evaluate_cwru, evaluate_index, format_by_speed, format_evaluation, write_json
 
     if args.index:
         result = evaluate_index(args.model, args.index, stride=args.stride, records=records)
@@ -52,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
         result = evaluate_cwru(args.model, directory, channel=channel, stride=args.stride, records=records)
         title = f"{args.model} on CWRU records in {directory}" + (f" (channel {channel})" if channel else "")
     print(format_evaluation(result, title=title))
+    if args.by_speed:
+        print("\n" + format_by_speed(result["by_speed"]))
     if args.json:
         write_json(result, args.json)
     if args.plot:

@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -167,9 +167,65 @@ def evaluate_index(model_path: str | Path, index, stride: int | None = None, rec
             warn(line)
         extra = tuple(k for r in idx.rows for k in r.extra)
         fields = tuple(dict.fromkeys(RECORD_FIELDS + extra))
-        return evaluate_dataset(model, ds, batch_size=batch_size, record_fields=fields)
+        result = evaluate_dataset(model, ds, batch_size=batch_size, record_fields=fields)
     finally:
         ds.close()
+    result["by_speed"] = by_speed(result)
+    return result
+
+
+def record_speed(r: Mapping[str, Any]) -> int:
+    """A per-record result's speed for the tables (rpm, rounded): its table's nominal speed where the index
+    has one (``speed_rpm_nominal``: a CWRU .mat file's own RPM value differs from it by a few rpm), else its
+    ``speed_rpm``."""
+    return round(r.get("speed_rpm_nominal") or r["speed_rpm"])
+
+
+def by_speed(result: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Recall per speed and class from ``result["per_record"]``: ``{"1797/ball": {"records", "windows",
+    "window_recall" (windows right / windows), "record_recall" (majority votes right / records)}, ...}``, for
+    each speed (fastest first) and ``all``, and ``"SPEED/macro"``: the mean over the classes present there
+    (the window macro accuracy of those records)."""
+    per_record = result["per_record"]
+    out: dict[str, dict[str, Any]] = {}
+    speeds = sorted({record_speed(r) for r in per_record}, reverse=True)
+    for speed, recs in [(s, [r for r in per_record if record_speed(r) == s]) for s in speeds] + [("all", per_record)]:
+        recalls, rec_recalls = [], []
+        for c in result["classes"]:
+            rc = [r for r in recs if r["class"] == c]
+            if not rc:
+                continue
+            win = sum(r["windows"] for r in rc)
+            right = sum(r["window_accuracy"] * r["windows"] for r in rc)
+            good = sum(bool(r["correct"]) for r in rc)
+            recalls.append(right / win if win else float("nan"))
+            rec_recalls.append(good / len(rc))
+            out[f"{speed}/{c}"] = {"records": len(rc), "windows": win, "window_recall": recalls[-1],
+                                   "record_recall": rec_recalls[-1]}
+        if recalls:
+            out[f"{speed}/macro"] = {"window_recall": float(np.mean(recalls)),
+                                     "record_recall": float(np.mean(rec_recalls))}
+    return out
+
+
+def format_by_speed(table: Mapping[str, Mapping[str, Any]]) -> str:
+    """:func:`by_speed` as printed rows: speed, class, records, windows, window recall, record recall."""
+    lines = ["per speed and class (window recall = share of windows right; record recall = majority votes right)",
+             f"{'speed':>6} {'class':<11} {'records':>7} {'windows':>8} {'window recall':>14} {'record recall':>14}"]
+    last = None
+    for key, v in table.items():
+        speed, c = key.split("/", 1)
+        if last is not None and speed != last:
+            lines.append("")
+        last = speed
+        if c == "macro":
+            lines.append(f"{speed:>6} {'macro':<11} {'':>7} {'':>8} {v['window_recall']:>14.3f} "
+                         f"{v['record_recall']:>14.3f}")
+        else:
+            good = round(v["record_recall"] * v["records"])
+            lines.append(f"{speed:>6} {c:<11} {v['records']:>7} {v['windows']:>8} {v['window_recall']:>14.3f} "
+                         f"{good:>8}/{v['records']:<5}")
+    return "\n".join(lines)
 
 
 def evaluate_cwru(model_path: str | Path, directory: str | Path | None = None, channel: str | None = None,
