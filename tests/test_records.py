@@ -451,3 +451,14 @@ def test_evaluate_cwru_fan_end_records_on_fe_with_the_6203(model, tmp_path, caps
         (278, "FE", "cwru-6203-2rs", "inner_race"), (290, "FE", "cwru-6203-2rs", "ball")]
     warnings = [ln for ln in captured.err.splitlines() if "fault orders" in ln]
     assert len(warnings) == 2 and all("bearing cwru-6203-2rs" in w for w in warnings)
+
+
+def test_a_complex_array_is_refused_not_cut_to_its_real_part(tmp_path):
+    """scipy reads a complex MATLAB array as complex; a cast to float would drop the imaginary part with only a
+    numpy warning.  A vibration record is real: one line naming the file and the variable."""
+    z = np.arange(100) + 1j * np.arange(100)
+    savemat(tmp_path / "c.mat", {"acc": z[:, None]})
+    with pytest.raises(ConfigError, match=r"c\.mat: acc is complex: a vibration signal is real \(save its real part\)$"):
+        readers.read_signal(tmp_path / "c.mat", "acc")
+    savemat(tmp_path / "r.mat", {"acc": z.real[:, None]})
+    assert readers.read_signal(tmp_path / "r.mat", "acc").tolist() == z.real.tolist()

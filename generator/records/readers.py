@@ -152,20 +152,29 @@ def _mat_inspect(path: Path, variable: str | None) -> tuple[str, int]:
     return name, int(np.prod(shapes[name]))
 
 
+def _real_signal(path: Path, name: str, value) -> np.ndarray:
+    """``value`` as float64 [n]; a complex array is refused (one line): a vibration record is real, and casting
+    would drop the imaginary part without a word."""
+    if np.iscomplexobj(value):
+        raise _fail(path, f"{name} is complex: a vibration signal is real (save its real part)")
+    return np.asarray(value, dtype=np.float64).ravel()
+
+
 def _mat_read(path: Path, name: str) -> np.ndarray:
     if _is_hdf5(path):
         import h5py
 
         try:
             with h5py.File(path, "r") as f:
-                return np.asarray(f[name.replace(".", "/")][()], dtype=np.float64).ravel()
+                value = f[name.replace(".", "/")][()]
         except (OSError, RuntimeError, KeyError) as exc:
             raise _fail(path, f"cannot read {name} ({type(exc).__name__}: {exc})") from None
+        return _real_signal(path, name, value)
     top = name.split(".", 1)[0]
     value = _loadmat(path, [top]).get(top)
     for part in name.split(".")[1:]:
         value = value[part]
-    return np.asarray(value, dtype=np.float64).ravel()
+    return _real_signal(path, name, value)
 
 
 # --- numpy ----------------------------------------------------------------------------------------
@@ -192,9 +201,10 @@ def _npz_shapes(path: Path) -> dict[str, tuple[int, ...]]:
 def _npz_read(path: Path, name: str) -> np.ndarray:
     try:
         with np.load(path, allow_pickle=False) as z:
-            return np.asarray(z[name], dtype=np.float64).ravel()
+            value = z[name]
     except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
         raise _fail(path, f"not a readable .npz file ({type(exc).__name__}: {exc})") from None
+    return _real_signal(path, name, value)
 
 
 def _npy_load(path: Path) -> np.ndarray:
@@ -354,7 +364,9 @@ def read_signal(path: str | Path, variable: str | None = None) -> np.ndarray:
         x = _npz_read(path, name)
     elif suffix == ".npy":
         try:
-            x = np.asarray(_npy_load(path), dtype=np.float64).ravel()
+            x = _real_signal(path, "the array", _npy_load(path))
+        except ConfigError:
+            raise
         except (ValueError, OSError) as exc:
             raise _fail(path, f"not a readable .npy file ({type(exc).__name__}: {exc})") from None
     elif suffix == ".wav":
