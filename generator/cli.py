@@ -119,12 +119,10 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:  # writing an output: a full disk (1, as the sweep says it), any other refusal (2)
-        if is_disk_full(exc):
-            print(f"faultgen: error: {os_error_line(exc)} (no space left on device)"
-                  if exc.strerror is None else f"faultgen: error: {os_error_line(exc)}", file=sys.stderr)
-            return 1
-        print(f"faultgen: error: {os_error_line(exc)}", file=sys.stderr)
-        return 2
+        full = is_disk_full(exc)
+        note = " (no space left on device)" if full and exc.strerror is None else ""  # a library's own text
+        print(f"faultgen: error: {os_error_line(exc)}{note}", file=sys.stderr)
+        return 1 if full else 2
     except Terminated:
         print("faultgen: terminated (SIGTERM)", file=sys.stderr)
         return 143

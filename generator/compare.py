@@ -57,10 +57,16 @@ def likeness(sim: np.ndarray, real: np.ndarray, fs: float) -> dict[str, float]:
     return {"psd_distance_db": psd_distance_db(sim, real, fs), "kurtosis_ratio": kurtosis(sim) / kurtosis(real)}
 
 
+def _named_lines(shaft_hz: float, ff) -> dict[str, float]:
+    """The lines by name from fault frequencies keyed as :meth:`generator.bearing.Bearing.fault_frequencies`
+    and a record's columns are (``ftf_hz``, ``bpfo_hz``, ``bpfi_hz``, ``bsf_hz``)."""
+    return {"shaft": shaft_hz, "FTF": ff["ftf_hz"], "BPFO": ff["bpfo_hz"], "BPFI": ff["bpfi_hz"],
+            "2xBSF": 2 * ff["bsf_hz"]}
+
+
 def _lines(preset: str, speed_rpm: float) -> dict[str, float]:
     fr = speed_rpm / 60
-    ff = PRESETS[preset].fault_frequencies(fr)
-    return {"shaft": fr, "FTF": ff["ftf_hz"], "BPFO": ff["bpfo_hz"], "BPFI": ff["bpfi_hz"], "2xBSF": 2 * ff["bsf_hz"]}
+    return _named_lines(fr, PRESETS[preset].fault_frequencies(fr))
 
 
 def record_lines(params: dict) -> dict[str, float]:
@@ -68,8 +74,7 @@ def record_lines(params: dict) -> dict[str, float]:
     simulated: a bearing defined by its dimensions, a speed profile's nominal speed); a file without them,
     from its preset."""
     if all(k in params for k in ("shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz")):
-        return {"shaft": params["shaft_hz"], "FTF": params["ftf_hz"], "BPFO": params["bpfo_hz"],
-                "BPFI": params["bpfi_hz"], "2xBSF": 2 * params["bsf_hz"]}
+        return _named_lines(params["shaft_hz"], params)
     return _lines(params["bearing"], params["speed_rpm"]) if params.get("bearing") in PRESETS else {}
 
 

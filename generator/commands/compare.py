@@ -15,7 +15,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", type=int, default=0, help="record index in the simulated file (default 0)")
     p.add_argument("--sim-channel", default=None, help="simulated channel (default: 'sensor' if the record has "
                    "one, else y, vertical like CWRU's)")
-    p.add_argument("--channel", default="DE", help="CWRU channel: DE, FE or BA (default DE); the real record's lines are its faulty bearing's")
+    p.add_argument("--channel", default="DE",
+                   help="CWRU channel: DE, FE or BA (default DE); the real record's lines are its faulty bearing's")
     p.add_argument("--plot", metavar="FILE.png", help="draw the side-by-side figure")
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON")
 

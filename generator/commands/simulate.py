@@ -39,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
         title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
                  f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
                  f"kinematics={cfg['model.kinematics']}")
-        save_figure(record_figure(record.signal[record.channels.index(name)], record.fs_hz, name, lines, title), args.plot)
+        x = record.signal[record.channels.index(name)]
+        save_figure(record_figure(x, record.fs_hz, name, lines, title), args.plot)
     print(f"wrote {args.out}: {record.signal.shape[0]} channels x {record.signal.shape[1]} samples at "
           f"{record.fs_hz:g} Hz ({', '.join(f'{k} {f:.2f} Hz' for k, f in lines.items())})")
     return 0

@@ -607,7 +607,7 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
         cfg.set(key, value, written)
     cfg.check()
     src = IndexSource(chosen, fs_hz=float(ckpt["fs_hz"]), channel_name=ckpt["channels"][0])
-    WindowDataset([src], window=cfg.window, classes=classes)  # metadata only: a short record names its row
+    WindowDataset([src], window=cfg.window, classes=classes).close()  # metadata only: a short record names its row
     src.load_all()
     corpus = Corpus([src])
     memory = corpus.in_memory(tuple(ckpt["channels"]), classes)

@@ -265,15 +265,16 @@ class WindowDataset(Dataset):
         if short == "error":
             refuse_unusable_records(self, classes=False)  # an unknown class was refused above, or is skipped
         short_ones = (self.records["n_windows"] == 0) & (self.records["label"] >= 0)
-        if short_ones.any() and short == "error" and short_ones.sum() == (self.records["label"] >= 0).sum():
-            raise ConfigError(f"records of {int(self.records['length'][short_ones].max())} samples are shorter than "
-                              f"the {self.window}-sample window")  # none gives a window: nothing to read
         if short_ones.any():  # shard records (or index rows with short="skip"): kept, but said once
+            empty = not self.records["n_windows"].any()
+            if empty and short == "error":  # none gives a window: nothing to read
+                raise ConfigError(f"records of {int(self.records['length'][short_ones].max())} samples are shorter "
+                                  f"than the {self.window}-sample window")
             import warnings
 
             warnings.warn(f"{int(short_ones.sum())} of {len(short_ones)} records are shorter than the {self.window}-"
                           f"sample window (shortest {int(self.records['length'][short_ones].min())} samples): they "
-                          "give no window" + ("; the dataset is empty" if not self._win_end[-1:].sum() else ""))
+                          "give no window" + ("; the dataset is empty" if empty else ""))
         self._build_targets(target)
         if self.transform.needs_speed and "speed_rpm" not in self.records:
             raise ConfigError("the order-spectrum transform needs a speed_rpm column")

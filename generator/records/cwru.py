@@ -422,9 +422,10 @@ def index(directory: str | Path | None = None, channel: str | None = None,
     if wanted is not None:
         absent = sorted(set(named) - {f.record.number for f in files})
         if absent:
+            line = f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}"
             if not files:
-                raise ConfigError(f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}")
-            warn(f"{directory}: no file of CWRU record{'s' * (len(absent) > 1)} {_listed(absent)}, left out")
+                raise ConfigError(line)
+            warn(f"{line}, left out")
     rows = []
     for f in files:
         r = row(f, channel, base=directory)
