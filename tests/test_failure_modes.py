@@ -481,6 +481,53 @@ def test_a_plot_without_a_suffix_is_a_png_and_a_closed_pipe_is_no_error(tmp_path
     assert proc.wait(timeout=60) == 0 and proc.stderr.read() == b""
 
 
+def test_a_command_s_outputs_appear_together_or_not_at_all(tmp_path, monkeypatch, capsys):
+    """simulate --out R.h5 --plot P.png whose plot meets a full disk after the record was written: one line
+    naming the plot, exit 1, and neither file published (the record waited for its plot) nor a temporary
+    one left; the same command with room publishes both."""
+    import matplotlib.figure
+
+    real_savefig = matplotlib.figure.Figure.savefig
+
+    def full(self, fname, *args, **kwargs):
+        Path(fname).write_bytes(b"\x89PNG half")  # part of the figure, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    args = ("simulate", ROOT / "configs/cwru_ball.toml", "--out", tmp_path / "r.h5", "--plot", tmp_path / "p.png",
+            *SHORT)
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    code, err = run_cli(capsys, *args)
+    assert code == 1 and err == f"faultgen: error: {tmp_path / 'p.png'}: No space left on device\n", err
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", real_savefig)
+    code, err = run_cli(capsys, *args)
+    assert code == 0 and sorted(p.name for p in tmp_path.iterdir()) == ["p.png", "r.h5"], err
+
+
+def test_published_together_publishes_every_file_or_none(tmp_path):
+    """The block's files are temporary until it ends; an error in it (here after two files were written)
+    removes them all; nested atomic writes outside any block publish at once, as before."""
+    from generator.io.atomic import atomic_path, published_together
+
+    with pytest.raises(KeyboardInterrupt):
+        with published_together():
+            for name in ("a.json", "b.png"):
+                with atomic_path(tmp_path / name) as tmp:
+                    tmp.write_text(name)
+            assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".tmp-")) == []
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+    with published_together():
+        for name in ("a.json", "b.png"):
+            with atomic_path(tmp_path / name) as tmp:
+                tmp.write_text(name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "b.png"]
+    assert (tmp_path / "b.png").read_text() == "b.png"
+    with atomic_path(tmp_path / "c.txt") as tmp:
+        tmp.write_text("c")
+    assert (tmp_path / "c.txt").read_text() == "c"
+
+
 def test_a_full_disk_writing_one_file_is_one_line_naming_it(small_filesystem, cwru_dir, capsys):
     """simulate's record and cwru index's CSV on a disk with 2 kB left: one line naming the file (the one the
     user gave, not the temporary one), exit 1 as the sweep's, no file and no temporary file left behind."""

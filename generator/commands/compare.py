@@ -26,12 +26,13 @@ def run(args: argparse.Namespace) -> int:
     pair = load_pair(args.sim, args.cwru, args.record, args.sim_channel, args.channel)
     rep = report(pair)
     print(format_comparison(rep))
-    if args.json:
-        from ..io.atomic import write_json
+    from ..io.atomic import published_together, write_json
 
-        write_json(rep, args.json, indent=2)
-    if args.plot:
-        from ..plots import compare_figure, save_figure
+    with published_together():  # the JSON and the plot, or neither
+        if args.json:
+            write_json(rep, args.json, indent=2)
+        if args.plot:
+            from ..plots import compare_figure, save_figure
 
-        save_figure(compare_figure(pair, rep), args.plot)
+            save_figure(compare_figure(pair, rep), args.plot)
     return 0

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.stride is not None and args.stride < 1:
         raise ConfigError(f"--stride {args.stride}: must be at least 1")
     channel, records = record_arguments(args)
-    from ..io.atomic import write_json
+    from ..io.atomic import published_together, write_json
     from ..ml.evaluate import evaluate_cwru, evaluate_index, format_by_speed, format_evaluation
 
     if args.index:
@@ -72,10 +72,11 @@ def run(args: argparse.Namespace) -> int:
     print(format_evaluation(result, title=title))
     if args.by_speed:
         print("\n" + format_by_speed(result["by_speed"]))
-    if args.json:
-        write_json(result, args.json)
-    if args.plot:
-        from ..plots import confusion_figure, save_figure
+    with published_together():  # the JSON and the plot, or neither
+        if args.json:
+            write_json(result, args.json)
+        if args.plot:
+            from ..plots import confusion_figure, save_figure
 
-        save_figure(confusion_figure(result), args.plot)
+            save_figure(confusion_figure(result), args.plot)
     return 0

@@ -17,12 +17,12 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import config
+    from ..io.atomic import published_together
     from ..io.records import save_simulated
     from ..simulate import column_units, simulate
 
     cfg = config.load(args.config, args.overrides)
     record = simulate(cfg)
-    save_simulated(args.out, [record], config.to_json(cfg), column_units())
     from ..params import parse_fault_type
 
     p = record.params
@@ -30,17 +30,18 @@ def run(args: argparse.Namespace) -> int:
     names = {"outer_race": ("BPFO", p["bpfo_hz"]), "inner_race": ("BPFI", p["bpfi_hz"]),
              "ball": ("2xBSF", 2 * p["bsf_hz"])}
     lines = dict(names[k] for k in kinds)
-    if args.plot:
-        from ..plots import record_figure, save_figure
+    with published_together():  # the record and its plot, or neither
+        save_simulated(args.out, [record], config.to_json(cfg), column_units())
+        if args.plot:
+            from ..machine import accelerometer_channel
+            from ..plots import record_figure, save_figure
 
-        from ..machine import accelerometer_channel
-
-        name = accelerometer_channel(record.channels)
-        title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
-                 f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
-                 f"kinematics={cfg['model.kinematics']}")
-        x = record.signal[record.channels.index(name)]
-        save_figure(record_figure(x, record.fs_hz, name, lines, title), args.plot)
+            name = accelerometer_channel(record.channels)
+            title = (f"{cfg['fault.type']} {cfg['fault.size_mm']:g} mm, {cfg['operating.speed_rpm']:g} rpm, "
+                     f"{cfg['operating.radial_load_n']:g} N, deformation={cfg['model.deformation']}, "
+                     f"kinematics={cfg['model.kinematics']}")
+            x = record.signal[record.channels.index(name)]
+            save_figure(record_figure(x, record.fs_hz, name, lines, title), args.plot)
     print(f"wrote {args.out}: {record.signal.shape[0]} channels x {record.signal.shape[1]} samples at "
           f"{record.fs_hz:g} Hz ({', '.join(f'{k} {f:.2f} Hz' for k, f in lines.items())})")
     return 0

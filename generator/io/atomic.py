@@ -2,7 +2,9 @@
 ``os.replace`` it onto the target, so that a reader never sees a half-written file.
 
 A failed or interrupted write removes its temporary file; :func:`temp_files` finds the ones a killed
-process could not remove (a sweep deletes them before it resumes).
+process could not remove (a sweep deletes them before it resumes).  A command that writes several files
+(a record and its plot, a report and its figure) wraps them in :func:`published_together`: none is
+published unless every one was written.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from ..errors import DiskFullError
 
 TMP_PREFIX = ".tmp-"
 _LIVE: set[Path] = set()  # this process's temporary files not yet published or removed
+_BATCHES: list[list[tuple[Path, Path]]] = []  # open published_together blocks: (temporary, target) written
 
 
 def _umask() -> int:
@@ -53,15 +56,40 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         masked = _release_signals(masked)  # a signal held back is handled here, inside the try
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; published files get the usual permissions
         yield tmp
-        os.replace(tmp, path)
+        if _BATCHES:  # published when the enclosing published_together block ends
+            _BATCHES[-1].append((tmp, path))
+        else:
+            os.replace(tmp, path)
+            _LIVE.discard(tmp)
     except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        _LIVE.discard(tmp)
         if (isinstance(exc, OSError) or system_errno(exc) is not None) and not isinstance(exc, DiskFullError):
             raise _about(exc, path) from exc
         raise
     finally:
-        _LIVE.discard(tmp)
         _release_signals(masked)
+
+
+@contextmanager
+def published_together() -> Iterator[None]:
+    """Files written with :func:`atomic_path` inside the block stay temporary until the block ends
+    without an error, then are all moved onto their targets; an error (a full disk while the second is
+    written, Ctrl-C) deletes them all, so a command's outputs appear together or not at all."""
+    batch: list[tuple[Path, Path]] = []
+    _BATCHES.append(batch)
+    try:
+        yield
+    except BaseException:
+        for tmp, _ in batch:
+            tmp.unlink(missing_ok=True)
+            _LIVE.discard(tmp)
+        raise
+    finally:
+        _BATCHES.remove(batch)
+    for tmp, path in batch:  # renames within a folder: no space needed, nothing left to fail on a full disk
+        os.replace(tmp, path)
+        _LIVE.discard(tmp)
 
 
 def write_json(obj, path: str | Path, indent: int = 1) -> None:
