@@ -712,3 +712,14 @@ def test_a_text_key_set_for_some_records_of_a_shard_is_empty_for_the_others(tmp_
     assert faultgen("sweep", cfg, "--out", tmp_path / "out", "--quiet") == 0
     rec = read_records(tmp_path / "out" / "shard-00000.h5")
     assert [str(v) for v in rec["params"]["background_file"]] == ["", str(bg)]
+
+
+def test_one_thread_per_process_keeps_what_the_user_set(monkeypatch):
+    """Each pool variable becomes 1, except one the user set (kept as given)."""
+    from generator.threads import THREAD_VARS, one_thread_per_process
+
+    for var in THREAD_VARS:
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
+    one_thread_per_process()
+    assert {v: os.environ[v] for v in THREAD_VARS} == {v: "3" if v == "OPENBLAS_NUM_THREADS" else "1" for v in THREAD_VARS}

@@ -33,15 +33,12 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
     from pathlib import Path
 
     from ..errors import ConfigError
+    from ..threads import one_thread_per_process
 
-    # one thread per process, set before numpy/numba load here, so that forked workers inherit it too
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    one_thread_per_process()  # before numpy/numba load here, so that forked workers inherit it too
     from ..sweep import DEFAULT_BACKEND, load_spec, run_sweep
 
     backend = args.backend or ("dask" if args.scheduler else DEFAULT_BACKEND)

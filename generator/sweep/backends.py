@@ -17,7 +17,8 @@ from typing import Callable, Iterable, Iterator
 from ..errors import ConfigError
 from ..io.atomic import remove_unfinished
 from . import task as _task
-from .task import THREAD_VARS, ShardTask, init_worker, run_shard
+from ..threads import THREAD_VARS
+from .task import ShardTask, init_worker, run_shard
 
 BACKENDS = ("fork", "loky", "dask")
 DEFAULT_BACKEND = "fork" if sys.platform == "linux" else "loky"

@@ -6,7 +6,6 @@ limits its threads (:func:`init_worker`) before numba and numpy's BLAS start.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -16,9 +15,8 @@ from typing import Any
 from ..config import resolve
 from ..errors import ConfigError, DiskFullError
 from ..io.manifest import shard_name
+from ..threads import one_thread_per_process
 
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-               "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -70,8 +68,7 @@ def init_worker() -> float:
         return 0.0
     t0 = time.perf_counter()
     if "numba" not in sys.modules:
-        for var in THREAD_VARS:
-            os.environ.setdefault(var, "1")
+        one_thread_per_process()
     from ..simulate import simulate
 
     simulate(resolve({"signal.duration_s": 0.001, "signal.fs_hz": 10000.0, "model.settle_s": 0.0}))
