@@ -39,7 +39,6 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from scipy import signal as sps
 
 from .physics._jit import njit
 
@@ -201,6 +200,8 @@ def _polyphase_taps(up: int, down: int, dtype: np.dtype) -> tuple[np.ndarray, np
     """resample_poly's filter for ``up``/``down`` in ``dtype``, zero-padded in front (see
     :class:`PolyphaseResampler`), and upfirdn's layout of it (per phase, transposed and flipped: scipy's
     ``_pad_h``) in the dtype upfirdn sums in; designed once per ratio (read-only arrays)."""
+    from scipy import signal as sps  # here, not at import: a dry run plans without scipy.signal
+
     max_rate = max(up, down)
     half_len = 10 * max_rate
     h = sps.firwin(2 * half_len + 1, 1.0 / max_rate, window=("kaiser", 5.0)).astype(dtype)
@@ -312,6 +313,7 @@ class SplineResampler:
         return np.zeros((0, self.n_channels))
 
     def flush(self) -> np.ndarray:
+        from scipy import signal as sps
         from scipy.interpolate import CubicSpline
 
         x = np.concatenate(self._blocks, axis=0) if self._blocks else np.zeros((0, self.n_channels))

@@ -12,7 +12,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy import optimize
 
 from ._jit import njit
 
@@ -82,6 +81,8 @@ def _solve(k_hertz: float, exponent: float, clearance: float, mu: float, fx: flo
             value = np.sum(q * d) / (exponent + 1) - scale * (target @ u)
             grad = scale * (np.array([np.sum(q * s), np.sum(q * c)]) - target)
             return value / (load * scale), grad / (load * scale)
+
+        from scipy import optimize  # the fallback only: imported when needed (scipy.optimize is slow to load)
 
         sol = optimize.minimize(energy, target / load, jac=True, method="BFGS", options={"gtol": 1e-12})
         x, y, ok = _newton(sol.x[0] * scale, sol.x[1] * scale, k_hertz, exponent, clearance, 0.0, s, c, fx, fy,

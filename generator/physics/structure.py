@@ -47,7 +47,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal as sps
 
 from ._jit import njit
 
@@ -78,6 +77,8 @@ def mode_filter(mode: Mode, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """(b, a) of the mode's response at sample rate ``fs_hz``, gain 1 at ``frequency_hz``: the band-pass B_k
     (:func:`scipy.signal.iirpeak`) or the accelerance H_k, both by the bilinear transform prewarped at f_k."""
     if mode.form == "bandpass":
+        from scipy import signal as sps  # here, not at import (scipy.signal is slow to load)
+
         return sps.iirpeak(mode.frequency_hz, 1.0 / (2.0 * mode.damping_ratio), fs=fs_hz)
     if mode.form != "accelerance":
         raise ValueError(f"mode form {mode.form!r} is neither 'bandpass' nor 'accelerance'")
@@ -141,6 +142,8 @@ class StructuralModes:
 
     def response(self, f_hz: np.ndarray, fs_hz: float) -> np.ndarray:
         """The stage's frequency response (len(f), 2 outputs, 2 inputs) at ``fs_hz`` (for tests and docs)."""
+        from scipy import signal as sps
+
         f_hz = np.asarray(f_hz, dtype=float)
         h = np.zeros((len(f_hz), 2, 2), dtype=complex)
         h[:, 0, 0] = h[:, 1, 1] = self.direct_gain
