@@ -142,6 +142,26 @@ PRESETS: dict[str, Bearing] = {
 }
 
 
+KINEMATIC_GEOMETRY = ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "contact_angle_deg")
+"""The dimensions the kinematic fault frequencies depend on."""
+
+
+def describe(preset: str | None, geometry: dict | Bearing | None = None) -> str:
+    """How a message names a bearing: the preset's name where ``geometry`` (a Bearing, or a dict of
+    :data:`KINEMATIC_GEOMETRY`) is the preset's own or not given, else its dimensions (a bearing defined by
+    its dimensions keeps the name of the preset its keys modify, which would be a wrong name)."""
+    def value(name):
+        return getattr(geometry, name) if isinstance(geometry, Bearing) else geometry.get(name)
+
+    base = PRESETS.get(str(preset))
+    if geometry is None or (base is not None and all(
+            value(g) is not None and math.isclose(float(value(g)), float(getattr(base, g)), rel_tol=1e-9, abs_tol=1e-12)
+            for g in KINEMATIC_GEOMETRY)):
+        return str(preset)
+    return (f"{int(value('n_balls'))} balls of {float(value('ball_diameter_mm')):g} mm on a "
+            f"{float(value('pitch_diameter_mm')):g} mm pitch circle, contact angle {float(value('contact_angle_deg')):g} deg")
+
+
 def resolve_bearing(cfg: dict) -> Bearing:
     """The Bearing for a resolved flat config: the preset with any ``bearing.*`` overrides applied."""
     base = PRESETS[cfg["bearing.preset"]]

@@ -250,6 +250,14 @@ def test_a_bearing_cell_may_name_the_corpus_sweep_config(tmp_path):
     with pytest.raises(ConfigError, match=r"^idx.csv row 2: bearing file drawn.toml: its bearing keys vary in "
                                           r"\[sweep\]: name one bearing"):
         resolve_bearing("drawn.toml", tmp_path, "idx.csv row 2")
+    (tmp_path / "typo.toml").write_text('[bearings]\nn_balls = 11\n[operating]\nspeed_rpm = 100\n')
+    with pytest.raises(ConfigError, match=r"^idx.csv row 2: bearing file typo.toml: no \[bearing\] table \(has "
+                                          r"\[bearings\], \[operating\]\)"):  # was read as the default bearing
+        resolve_bearing("typo.toml", tmp_path, "idx.csv row 2")
+    (tmp_path / "bare.toml").write_text('name = "c"\n[static]\nsignal.fs_hz = 12000\n[sweep]\nseed = [1, 2]\n')
+    with pytest.raises(ConfigError, match=r"^idx.csv row 2: bearing file bare.toml: its \[static\] table gives no "
+                                          r"bearing keys"):
+        resolve_bearing("bare.toml", tmp_path, "idx.csv row 2")
 
 
 def test_source_scales_resamples_and_keeps_extra_columns(tmp_path):
@@ -265,7 +273,7 @@ def test_source_scales_resamples_and_keeps_extra_columns(tmp_path):
     assert src.lengths.tolist() == [12000, 12000] and src.channels == ("signal",)
     assert src.columns["run"].tolist() == [7, 8] and src.columns["group"].tolist() == ["g1", "g2"]
     assert src.columns["n_balls"].tolist() == [10.0, 8.0] and src.columns["bearing"].tolist() == [
-        "cwru-6205-2rs", "cwru-6203-2rs"]
+        "10 balls of 7.94 mm on a 39.04 mm pitch circle, contact angle 0 deg", "cwru-6203-2rs"]  # not the preset's name
     from generator.sensor import resample
 
     np.testing.assert_allclose(src.signal(0)[0], (resample(x, 48000.0, FS) * G).astype(np.float32), rtol=1e-6)

@@ -204,8 +204,11 @@ def test_evaluate_cwru_records_take_ranges_and_name_what_is_not_there(model, cwr
     idx = tmp_path / "index.csv"
     assert main(["cwru", "index", str(cwru_subset), "--out", str(idx)]) == 0
     capsys.readouterr()
-    _one_line_error(capsys, main(["evaluate", "--model", str(model), "--index", str(idx), "--records", "97-130"]),
-                    "--records 97-130: an index's record numbers are integers")
+    ev_idx = ["evaluate", "--model", str(model), "--index", str(idx), "--records"]
+    assert main(ev_idx + ["169-171", "130"]) == 0  # the index of the same folder: the same two records
+    assert "records: 2," in capsys.readouterr().out
+    _one_line_error(capsys, main(ev_idx + ["97-x"]), "--records 97-x: an index's record numbers are whole numbers")
+    _one_line_error(capsys, main(ev_idx + ["171-169"]), f"{idx}: no records with those record numbers")
 
 
 def test_by_speed_counts_windows_and_votes_per_speed_and_class():
@@ -366,6 +369,15 @@ def test_model_file_records_its_training_domain(shard, tmp_path):
     far = outside_training_domain(ckpt, 1772.0, PRESETS["cwru-6203-2rs"])
     assert len(far) == 1 and far[0].startswith("bearing cwru-6203-2rs: fault orders FTF 0.382, BPFO 3.05")
     assert "(cwru-6205-2rs)" in far[0]
+    import dataclasses
+
+    custom = dataclasses.replace(b, n_balls=10)  # a bearing given by its dimensions keeps the preset's name
+    far = outside_training_domain(ckpt, 1772.0, custom)
+    assert len(far) == 1 and far[0].startswith("bearing 10 balls of 7.94 mm on a 39.04 mm pitch circle, contact "
+                                               "angle 0 deg: fault orders"), far
+    dom["bearings"][0]["n_balls"] = 10  # a model trained on that bearing: named by its dimensions too
+    far = outside_training_domain(ckpt, 1772.0, PRESETS["cwru-6203-2rs"])
+    assert far and far[0].endswith("(10 balls of 7.94 mm on a 39.04 mm pitch circle, contact angle 0 deg)"), far
 
 
 def test_damaged_or_other_version_model_files_are_one_line_errors(model, cwru_subset, tmp_path, capsys):

@@ -30,26 +30,20 @@ def add_record_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--channel", default=None,
                    help="CWRU accelerometer: DE, FE or BA (default: each record's own end, FE for fan-end faults)")
     p.add_argument("--records", nargs="+", metavar="N", default=None,
-                   help="only the records with these numbers (an index's `record` column; CWRU record numbers "
-                        "or ranges, e.g. 97 105-108)")
+                   help="only the records with these numbers or ranges of them, e.g. 97 105-108 (an index's "
+                        "`record` column; with --cwru, CWRU record numbers)")
 
 
 def record_arguments(args: argparse.Namespace) -> tuple[str | None, list | None]:
-    """The checked (channel, records) of :func:`add_record_arguments`: an index's records as integers."""
+    """The checked (channel, records) of :func:`add_record_arguments` (an index checks its ``--records`` itself:
+    :meth:`generator.records.index.RecordIndex.select_records`)."""
     from ..errors import ConfigError
     from ..records.cwru import check_channel
 
     if args.index and args.channel:
         raise ConfigError("--channel selects a CWRU sensor; an index names each record's array itself")
     channel = check_channel(args.channel) if args.channel else None
-    records = args.records  # CWRU record numbers or ranges (105-108), checked against the registry
-    if args.index and records is not None:
-        try:
-            records = [int(v) for v in args.records]
-        except ValueError:
-            raise ConfigError(f"--records {' '.join(args.records)}: an index's record numbers are integers "
-                              "(ranges select CWRU records, with --cwru)") from None
-    return channel, records
+    return channel, args.records  # numbers or ranges (105-108): of the CWRU registry, or of an index's record column
 
 
 def run(args: argparse.Namespace) -> int:

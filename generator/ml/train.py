@@ -52,6 +52,7 @@ import torch
 from torch import nn
 
 from .. import __version__
+from ..bearing import KINEMATIC_GEOMETRY, describe
 from ..errors import ConfigError
 from ..io.hashing import canonical_sha256, file_sha256
 from .dataset import WindowDataset, corpus_files, open_sources, refuse_unusable_records
@@ -414,12 +415,14 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
 
 
 # --- the model file ------------------------------------------------------------------------------------
-GEOMETRY = ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "contact_angle_deg")
+GEOMETRY = KINEMATIC_GEOMETRY  # the training records' bearing dimensions kept in the model file
 
 
 def record_bearings(records: dict[str, np.ndarray], rows: np.ndarray) -> list:
     """The distinct bearings (:class:`generator.bearing.Bearing`) of the records ``rows``: each record's
-    ``bearing`` preset with the geometry columns it overrides; [] without a ``bearing`` column."""
+    ``bearing`` preset with the geometry columns it overrides, or (an index's bearing given by its
+    dimensions, whose ``bearing`` cell is their description) those dimensions; [] without a ``bearing``
+    column."""
     from ..bearing import PRESETS
 
     if "bearing" not in records:
@@ -427,14 +430,15 @@ def record_bearings(records: dict[str, np.ndarray], rows: np.ndarray) -> list:
     seen: dict[tuple, Any] = {}
     for i in np.asarray(rows, dtype=np.int64):
         name = records["bearing"][i]
-        if name is None or str(name) not in PRESETS:
-            continue
         over = {}
         for col in GEOMETRY + ("outer_diameter_mm",):
             v = records.get(col)
             if v is not None and v.dtype.kind in "fiu" and np.isfinite(float(v[i])):
                 over[col] = int(v[i]) if col == "n_balls" else float(v[i])
-        b = dataclasses.replace(PRESETS[str(name)], **over) if over else PRESETS[str(name)]
+        if name is None or (str(name) not in PRESETS and not all(g in over for g in GEOMETRY)):
+            continue
+        base = PRESETS.get(str(name)) or dataclasses.replace(PRESETS["paper-6205"], name=str(name))
+        b = dataclasses.replace(base, **over) if over else base
         seen.setdefault((b.name,) + tuple(getattr(b, g) for g in GEOMETRY), b)
     return list(seen.values())
 
@@ -482,9 +486,9 @@ def outside_training_domain(ckpt: dict[str, Any], speed_rpm: float | None = None
         far = [f"{k.upper()} {mine[k]:.3f}" for k, (lo, hi) in orders.items()
                if k in mine and not lo * (1 - tolerance) <= mine[k] <= hi * (1 + tolerance)]
         if far:
-            names = ", ".join(b["preset"] for b in dom.get("bearings", [])[:3])
-            out.append(f"bearing {bearing.name}: fault orders {', '.join(far)} lie outside those of the training "
-                       f"bearings ({names})")
+            names = "; ".join(describe(b["preset"], b) for b in dom.get("bearings", [])[:3])
+            out.append(f"bearing {describe(bearing.name, bearing)}: fault orders {', '.join(far)} lie outside those of "
+                       f"the training bearings ({names})")
     return out
 
 
@@ -492,7 +496,7 @@ def bearing_info(ds: WindowDataset) -> dict[str, Any]:
     """Bearing presets and geometry of the training records (from their ``bearing`` column)."""
     from ..bearing import PRESETS
 
-    names = sorted({str(b) for b in ds.records.get("bearing", []) if b is not None})
+    names = sorted({str(b) for b in ds.records.get("bearing", []) if b is not None and str(b) in PRESETS})
     info: dict[str, Any] = {"presets": names,
                             "geometry": {n: PRESETS[n].to_dict() for n in names if n in PRESETS}}
     overrides = {}

@@ -89,12 +89,37 @@ class RecordIndex:
         return RecordIndex(rows, self.base, self.name)
 
     def select_records(self, records: Iterable | None) -> "RecordIndex":
-        """The rows whose ``record`` column is one of ``records`` (None: every row); a ConfigError naming the
-        index when none is left."""
-        idx = self if records is None else self.select("record", records)
+        """The rows whose ``record`` column is one of ``records`` (None: every row): whole numbers, ranges
+        of them (``105-108``, both ends included) or either joined by commas, as ``--records`` takes them; a
+        ConfigError naming the index when none is left."""
+        if records is None:
+            return self._nonempty(self, None)
+        ranges = []
+        for spec in records:
+            for part in (p.strip() for p in str(spec).split(",")):
+                try:
+                    lo, _, hi = part.partition("-") if part.find("-") > 0 else (part, "", part)
+                    ranges.append((int(lo), int(hi)))
+                except ValueError:
+                    raise ConfigError(f"--records {part}: an index's record numbers are whole numbers or ranges "
+                                      "of them (105-108)") from None
+        if self.rows and not any("record" in r.extra for r in self.rows):
+            raise ConfigError(f"{self.name}: no 'record' column to select by")
+        rows = [r for r in self.rows if any(lo <= n <= hi for n in _whole(r.extra.get("record")) for lo, hi in ranges)]
+        return self._nonempty(RecordIndex(rows, self.base, self.name), records)
+
+    def _nonempty(self, idx: "RecordIndex", records) -> "RecordIndex":
         if not idx.rows:
             raise ConfigError(f"{self.name}: no records" + (" with those record numbers" if records is not None else ""))
         return idx
+
+
+def _whole(cell) -> list[int]:
+    """[the cell as a whole number], or [] when it is none (blank, a name)."""
+    try:
+        return [int(str(cell).strip())]
+    except ValueError:
+        return []
 
 
 def _number(where: str, name: str, text: str, positive: bool = True) -> float:
@@ -219,6 +244,14 @@ def resolve_bearing(spec: str | None, base: Path, where: str = ""):
             if "bearing" in sweep or any("bearing" in case for case in sweep.get("cases", [])):
                 raise ConfigError("its bearing keys vary in [sweep]: name one bearing (a preset or a [bearing] file)")
             doc = {"bearing": doc.get("static", {}).get("bearing", {})}
+            if not doc["bearing"]:
+                raise ConfigError("its [static] table gives no bearing keys (bearing.preset or the bearing's "
+                                  "dimensions), so it names no bearing")
+        elif not doc.get("bearing"):
+            raise ConfigError(f"no [bearing] table (has {', '.join(f'[{k}]' for k in doc) or 'nothing'}): "
+                              "give bearing.preset or the bearing's dimensions")
+        else:
+            doc = {"bearing": doc["bearing"]}
         return from_config(build(doc))
     except ConfigError as exc:
         raise ConfigError(f"{where}: bearing file {spec}: {exc}") from None

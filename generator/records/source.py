@@ -19,6 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..bearing import describe
 from ..errors import ConfigError
 from .index import RecordIndex, read_index, resolve_bearing
 from .readers import inspect, read_signal, wav_rate
@@ -72,7 +73,7 @@ class IndexSource:
             "variable": np.asarray(self.variables, dtype=object),
             "scale": np.asarray([r.scale for r in rows], dtype=np.float64),
             "group": np.asarray([r.group for r in rows], dtype=object),
-            "bearing": np.asarray([None if b is None else b.name for b in self.bearings], dtype=object),
+            "bearing": np.asarray([None if b is None else describe(b.name, b) for b in self.bearings], dtype=object),
             "bearing_spec": np.asarray([r.bearing for r in rows], dtype=object),
         }
         for col in GEOMETRY:  # the geometry itself, for a bearing given by a config file
