@@ -1,10 +1,14 @@
 """The registry and the TOML/--set loader."""
 
+from pathlib import Path
+
 import pytest
 
 from generator import config
 from generator.errors import ConfigError
 from generator.params import BY_KEY, PARAMS
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_defaults_resolve_and_round_trip_through_json():
@@ -65,3 +69,20 @@ def test_set_none_unsets_an_optional_number_only():
         load(None, ["operating.speed_rpm=none"])
     doc = apply_overrides({"static": {"signal": {"snr_db": 30}}}, ["signal.snr_db=none"])
     assert doc["static"]["signal"]["snr_db"] is None
+
+
+def test_set_records_or_repeats_that_no_case_uses_is_refused_and_a_partial_one_named():
+    """`--set records=N` on a sweep whose every case sets its own records changed nothing (2400 records
+    swept for `--set records=1`): refused; where some cases keep their own, a warning names them."""
+    from generator.sweep.spec import apply_overrides, load_spec
+
+    every = {"records": 5, "sweep": {"cases": [{"fault": {"type": "none"}, "records": 3},
+                                                {"fault": {"type": "ball"}, "records": 4}]}}
+    with pytest.raises(ConfigError, match=r"^--set records=1: every \[\[sweep.cases\]\] sets its own records, so the "
+                                          r"top-level records is used by none"):
+        apply_overrides(every, ["records=1"])
+    some = {"repeats": 2, "sweep": {"cases": [{"fault": {"type": "none"}, "repeats": 4}, {"fault": {"type": "ball"}}]}}
+    with pytest.warns(UserWarning, match=r"^--set repeats=1: case 1 of \[\[sweep.cases\]\] keeps its own repeats$"):
+        assert apply_overrides(some, ["repeats=1"])["repeats"] == 1
+    with pytest.raises(ConfigError, match=r"cwru_sim2real.toml: --set records=2: every \[\[sweep.cases\]\]"):
+        load_spec(ROOT / "configs/cwru_sim2real.toml", ["records=2"])

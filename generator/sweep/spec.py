@@ -406,6 +406,8 @@ def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
     for text in overrides:
         key, value = parse_override(text, extra_keys=OVERRIDABLE_TOP)
         if key in OVERRIDABLE_TOP:
+            if key in ("records", "repeats"):
+                _case_counts_kept(doc.get("sweep"), key, text)
             doc[key] = value
             continue
         section, name = key.split(".", 1)
@@ -418,6 +420,24 @@ def apply_overrides(doc: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
         table[name] = value
     doc["static"] = static
     return doc
+
+
+def _case_counts_kept(sweep_doc: Any, key: str, text: str) -> None:
+    """A ``--set records=N`` / ``repeats=N`` reaches only the cases that do not set their own: an error when
+    every case sets it (the --set would change nothing), a warning naming the cases that keep theirs."""
+    cases = sweep_doc.get("cases") if isinstance(sweep_doc, Mapping) else None
+    if not isinstance(cases, list) or not cases:
+        return
+    own = [i for i, c in enumerate(cases, 1) if isinstance(c, Mapping) and key in c]
+    if len(own) == len(cases):
+        raise ConfigError(f"--set {text}: every [[sweep.cases]] sets its own {key}, so the top-level {key} is "
+                          "used by none (edit the cases' values)")
+    if own:
+        from ..errors import warn
+
+        which = f"case {own[0]} of [[sweep.cases]] keeps its" if len(own) == 1 else \
+            f"cases {', '.join(map(str, own))} of [[sweep.cases]] keep their"
+        warn(f"--set {text}: {which} own {key}")
 
 
 def _swept(sweep_doc: Any, section: str, name: str) -> bool:
