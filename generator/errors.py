@@ -9,6 +9,10 @@ class SimulationError(RuntimeError):
     """The integration went unstable; the message names the parameters to change."""
 
 
+class FetchError(RuntimeError):
+    """A download that did not give a verified file (network, server, content); exit code 1 like a full disk."""
+
+
 class DiskFullError(OSError):
     """The disk filled up while writing a corpus; the message is one line naming the folder and what to do."""
 

@@ -347,16 +347,21 @@ def test_download_failures_leave_nothing_behind(server, tmp_path, capsys):
     dest = tmp_path / "cwru"
     rc = main(["cwru", "download", str(dest), "--records", "106-109", "--base-url", url, "--timeout", "10",
                "--retries", "0"])
-    out = capsys.readouterr().out
-    assert rc == 1
-    assert "106.mat: FAILED (not a readable .mat file" in out
-    assert "107.mat: FAILED (no X107_DE_time variable" in out
-    assert "108.mat: FAILED (X108_DE_time has only 500 samples)" in out
-    assert "109.mat: FAILED (HTTP Error 404" in out  # 109 (48 kHz drive end) is not served here
-    assert "failed: 106, 107, 108, 109" in out
-    assert sorted(p.name for p in dest.iterdir()) == [METADATA_FILE]
-    rc = main(["cwru", "download", str(dest), "--records", "105", "--base-url", url, "--retries", "0"])
-    assert rc == 1 and "105.mat: FAILED (HTTP Error 404" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    err = captured.err
+    assert rc == 1 and captured.out == "" and err.count("\n") == 1, err  # one line on stderr, as every fault
+    assert err.startswith(f"faultgen: error: {dest}: 4 of 4 records not fetched, 0 verified: ")
+    assert "106.mat (not a readable .mat file" in err
+    assert "107.mat (no X107_DE_time variable" in err
+    assert "108.mat (X108_DE_time has only 500 samples)" in err
+    assert "109.mat (HTTP Error 404" in err  # 109 (48 kHz drive end) is not served here
+    assert not dest.exists()  # nothing verified: no metadata, and the folder it made is gone again
+    write_mat(root / "files" / "105.mat", 105, n=20000)
+    rc = main(["cwru", "download", str(dest), "--records", "105-106", "--base-url", url, "--retries", "0"])
+    captured = capsys.readouterr()
+    assert rc == 1 and "105.mat: fetched" in captured.out, captured
+    assert captured.err.startswith(f"faultgen: error: {dest}: 1 of 2 records not fetched, 1 verified: 106.mat (")
+    assert sorted(p.name for p in dest.iterdir()) == ["105.mat", METADATA_FILE]  # the verified one is kept
 
 
 def test_download_bad_arguments(tmp_path, capsys):

@@ -58,9 +58,14 @@ def run(args: argparse.Namespace) -> int:
         results = download(directory, numbers, base_url=args.base_url or DEFAULT_BASE_URL, timeout=args.timeout,
                            force=args.force, retries=args.retries)
         failed = [n for n, r in results.items() if r["status"] == "failed"]
-        print(f"{len(results) - len(failed)} of {len(results)} records verified in {directory}"
-              + (f"; failed: {', '.join(map(str, failed))}" if failed else ""))
-        return 1 if failed else 0
+        if failed:
+            from ..errors import FetchError
+
+            reasons = "; ".join(f"{cwru.REGISTRY[n].mat_name} ({results[n]['error']})" for n in failed)
+            raise FetchError(f"{directory}: {len(failed)} of {len(results)} records not fetched, "
+                             f"{len(results) - len(failed)} verified: {reasons}")
+        print(f"{len(results)} of {len(results)} records verified in {directory}")
+        return 0
     if args.cwru_command == "index":
         return _index(args, cwru)
     if args.registry:

@@ -132,8 +132,10 @@ def download(directory: str | Path, numbers: Iterable[int], base_url: str = DEFA
              retries: int = RETRIES) -> dict[int, dict]:
     """Fetch and verify ``<number>.mat`` for each record into ``directory``; returns {number: result}.
 
-    A result has ``status`` "present" (already there and verified), "fetched" or "failed" (+ ``error``).
-    The metadata JSON is rewritten (atomically) with every verified file.
+    A result has ``status`` "present" (already there and verified), "fetched" or "failed" (+ ``error``);
+    ``log`` gets a line per verified file.  The metadata JSON is rewritten (atomically) with every verified
+    file; when none is verified and the folder had no metadata, nothing is written (a folder this call
+    created is removed again).
     """
     import logging
 
@@ -141,6 +143,7 @@ def download(directory: str | Path, numbers: Iterable[int], base_url: str = DEFA
 
     pooch.get_logger().setLevel(logging.WARNING)
     directory = Path(directory)
+    created = not directory.exists()
     directory.mkdir(parents=True, exist_ok=True)
     base = base_url.rstrip("/")
     meta_path = directory / METADATA_FILE
@@ -169,7 +172,6 @@ def download(directory: str | Path, numbers: Iterable[int], base_url: str = DEFA
                     status = "fetched"
             except Exception as exc:  # network (requests), hash (pooch ValueError), file and content faults
                 results[number] = {"status": "failed", "error": _error_line(exc)}
-                log(f"{record.mat_name}: FAILED ({results[number]['error']})")
                 continue
             finally:
                 for leftover in staging.iterdir():
@@ -182,6 +184,10 @@ def download(directory: str | Path, numbers: Iterable[int], base_url: str = DEFA
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     meta["records"] = dict(sorted(meta["records"].items(), key=lambda kv: int(kv[0])))
+    if not meta["records"] and not meta_path.is_file():  # nothing verified, nothing to record
+        if created and not any(directory.iterdir()):
+            directory.rmdir()
+        return results
     with atomic_path(meta_path) as tmp:
         tmp.write_text(json.dumps(meta, indent=1) + "\n")
     return results
