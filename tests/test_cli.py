@@ -201,6 +201,18 @@ def test_too_little_memory_is_one_line(monkeypatch, capsys):
     assert err.startswith("faultgen: error: out of memory: Unable to allocate") and err.count("\n") == 1, err
 
 
+def test_inspect_of_a_folder_without_shards_is_one_line(tmp_path):
+    """A folder with neither a manifest nor an .h5 file (a wrong path, a sweep not started): inspect says so
+    as train does, exit 2 (it reported a "corpus of 0 records" and exit 0); an unfinished write's temporary
+    file is not a shard."""
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / ".tmp-shard-00000.h5.abc").write_bytes(b"half")
+    for cmd in (["inspect"], ["inspect", "--verify"]):
+        res = faultgen(*cmd, tmp_path / "empty")
+        assert res.returncode == 2 and res.stderr == (f"faultgen: error: {tmp_path / 'empty'}: no shards (no "
+                                                      "manifest.json and no *.h5 files)\n"), (cmd, res.stderr)
+
+
 def test_inspect_names_a_shard_whose_label_is_not_a_class(tmp_path):
     """The one records reader refuses a label that indexes no class: `faultgen inspect` says it in one line
     (a shard) or lists the shard as unreadable with the reason (a corpus), as training does."""

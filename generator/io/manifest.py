@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from ..errors import ConfigError, warn
-from .atomic import atomic_path, temp_files
+from .atomic import TMP_PREFIX, atomic_path, temp_files
 from .hashing import file_sha256
 
 MANIFEST = "manifest.json"
@@ -38,6 +38,15 @@ def sweep_files(folder: Path) -> list[Path]:
     """The files a sweep writes into its folder (shards and temporaries), the manifest aside."""
     folder = Path(folder)
     return sorted(set(folder.glob(SHARD_PATTERN)) | set(temp_files(folder)))
+
+
+def loose_shards(folder: Path) -> list[Path]:
+    """A folder's ``*.h5`` files without a manifest (shards copied by hand, a folder of records), temporaries
+    of an unfinished write left out; a ConfigError naming the folder when there is none."""
+    files = sorted(p for p in Path(folder).glob("*.h5") if not p.name.startswith(TMP_PREFIX))
+    if not files:
+        raise ConfigError(f"{folder}: no shards (no manifest.json and no *.h5 files)")
+    return files
 
 
 def read_manifest(folder: str | Path) -> dict | None:

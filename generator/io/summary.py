@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .manifest import read_manifest
+from .manifest import loose_shards, read_manifest
 from .records import read_records
 
 SKIP_COLUMNS = ("seed", "record_index")
@@ -86,7 +86,7 @@ def summarize(path: str | Path) -> Summary:
             files = [path / e["file"] for e in doc["shards"]]
             files = [f for f in files if f.is_file()]
         else:
-            files = sorted(path.glob("*.h5"))
+            files = loose_shards(path)  # a folder of neither: one line, as train says it
         for f in files:
             summary.add_file(f)
         return summary

@@ -42,8 +42,7 @@ from torch.utils.data import Dataset
 
 from ..errors import ConfigError
 from . import CLASSES
-from ..io.atomic import TMP_PREFIX
-from ..io.manifest import read_manifest, warn_if_incomplete
+from ..io.manifest import loose_shards, read_manifest, warn_if_incomplete
 from ..io.records import read_records
 from . import transforms as T
 
@@ -164,9 +163,9 @@ def corpus_files(path: str | Path) -> list[Path]:
         if missing:
             raise ConfigError(f"{manifest}: lists {len(missing)} missing shard(s), e.g. {missing[0]}")
     else:
-        files = sorted(p for p in path.glob("*.h5") if not p.name.startswith(TMP_PREFIX))
+        files = loose_shards(path)
     if not files:
-        raise ConfigError(f"{path}: no shards (no manifest.json and no *.h5 files)")
+        raise ConfigError(f"{path}: no shards (the manifest lists none)")
     return files
 
 
