@@ -84,6 +84,8 @@ def test_a_column_of_a_two_dimensional_array(tmp_path):
     np.save(tmp_path / "tri.npy", acc)
     np.savez(tmp_path / "tri.npz", acc=acc.T, rpm=np.array([1797.0]))
     savemat(tmp_path / "tri.mat", {"run": {"acc": acc, "rpm": np.array([[1797.0]])}})
+    np.savez(tmp_path / "one.npz", DE=acc[:, :1])
+    (tmp_path / "tri.csv").write_text("x,y,z\n" + "".join(f"{a},{b},{c}\n" for a, b, c in acc))
     with h5py.File(tmp_path / "tri73.mat", "w", userblock_size=512) as f:
         f.create_dataset("acc", data=acc.T).attrs["MATLAB_class"] = np.bytes_("double")  # MATLAB's n x 3
     for path, variable in [("tri.npy", "[1]"), ("tri.npy", "tri[1]"), ("tri.npz", "acc[1]"),
@@ -96,7 +98,11 @@ def test_a_column_of_a_two_dimensional_array(tmp_path):
             ("tri.npz", "acc", r"array 'acc' has shape \(3, 3000\), not a 1-D signal: name a column, acc\[0\] \.\. "
                                r"acc\[2\]"),
             ("tri.npz", "acc[3]", r"array 'acc' has 3 columns \(acc\[0\] \.\. acc\[2\]\), no 'acc\[3\]'"),
-            ("tri.npz", "rpm[0]", r"array 'rpm' has shape \(1,\): 'rpm\[0\]' needs a 2-D array")]:
+            ("tri.npz", "rpm[0]", r"array 'rpm' has shape \(1,\): 'rpm\[0\]' needs a 2-D array"),
+            ("one.npz", "DE[0]", r"array 'DE' has shape \(3000, 1\), one signal: name it 'DE' \('DE\[0\]' picks a "
+                                 r"column of a samples x channels array\)"),
+            ("tri.csv", "[1]", r"'\[1\]' names no column: give one of x, y, z \(\[j\] picks a column of a 2-D array "
+                               r"of a \.npy, \.npz or \.mat file\)")]:
         with pytest.raises(ConfigError, match=text):
             readers.read_signal(tmp_path / path, variable)
 

@@ -79,6 +79,9 @@ def _pick(path: Path, shapes: dict[str, tuple[int, ...]], variable: str | None, 
         base, col = _split_column(variable)
         if base not in shapes:
             have = ", ".join(shapes) or "none"
+            if not base:  # "[1]": a column of no array (a .csv's or .wav's columns are named by themselves)
+                raise _fail(path, f"{variable!r} names no {what}: give one of {have} ([j] picks a column of a 2-D "
+                                  "array of a .npy, .npz or .mat file)")
             raise _fail(path, f"no {what} {base!r} (has {have})")
         shape = tuple(shapes[base])
         if col is None and sum(v > 1 for v in shape) != 1:
@@ -86,6 +89,9 @@ def _pick(path: Path, shapes: dict[str, tuple[int, ...]], variable: str | None, 
             raise _fail(path, f"{what} {base!r} has shape {shape}, not a 1-D signal{hint}")
         if col is not None:
             axis = _channels_axis(shape)
+            if axis is None and sum(v > 1 for v in shape) == 1:
+                raise _fail(path, f"{what} {base!r} has shape {shape}, one signal: name it {base!r} ({variable!r} "
+                                  "picks a column of a samples x channels array)")
             if axis is None:
                 raise _fail(path, f"{what} {base!r} has shape {shape}: {variable!r} needs a 2-D array of "
                                   "samples x channels")
