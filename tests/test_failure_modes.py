@@ -386,6 +386,7 @@ BAD_MANIFESTS = {  # a manifest that is valid JSON but not shaped as the sweep w
     "records as text": (lambda doc: doc.__setitem__("records", "four"), "'records' is \"four\", not a whole number"),
     "a path as file": (lambda doc: doc["shards"][1].__setitem__("file", "../shard-00001.h5"),
                        "shard entry 1: 'file' is \"../shard-00001.h5\", not a file name in the corpus folder"),
+    "not UTF-8": (None, "not a faultgen manifest (not UTF-8 text)"),  # was a UnicodeDecodeError traceback
 }
 
 
@@ -399,8 +400,11 @@ def test_a_wrongly_shaped_manifest_is_one_line_naming_the_entry(case, command, r
     shutil.copytree(ref, out)
     doc = json.loads((out / "manifest.json").read_text())
     change, problem = BAD_MANIFESTS[case]
-    change(doc)
-    (out / "manifest.json").write_text(json.dumps(doc, indent=1))
+    if change is None:
+        (out / "manifest.json").write_bytes(b'{"a": "\xff"}')
+    else:
+        change(doc)
+        (out / "manifest.json").write_text(json.dumps(doc, indent=1))
     before = digest(out)
     args = {"sweep": ["sweep", cfg, "--out", out, "--quiet"], "inspect": ["inspect", out],
             "inspect --verify": ["inspect", out, "--verify"],

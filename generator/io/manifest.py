@@ -59,12 +59,12 @@ def read_manifest(folder: str | Path) -> dict | None:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         return None
+    except UnicodeDecodeError:  # read_text decodes: a binary or other-encoded file fails here, not in json
+        raise ConfigError(f"{path}: not a faultgen manifest (not UTF-8 text)") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a faultgen manifest (not UTF-8 text)") from None
     if not isinstance(doc, dict) or doc.get("file_type", FILE_TYPE) != FILE_TYPE \
             or not isinstance(doc.get("shards"), list):
         raise ConfigError(f"{path}: not a faultgen manifest")
