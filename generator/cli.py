@@ -71,18 +71,55 @@ FILE_OUTPUTS = {"out": "--out", "plot": "--plot", "json": "--json"}
 """Output options that name one file in every subcommand that has them (``sweep --out`` names a folder)."""
 
 
+INPUTS = {"config": "the config", "data": "--data", "finetune": "--finetune", "index": "--index",
+          "model": "--model", "sim": "the simulated record", "cwru": "the CWRU records", "dir": "DIR",
+          "path": "the corpus"}
+"""Options and arguments that name what a subcommand reads (a file, or a folder of records or shards)."""
+READ_IN_FOLDERS = (".h5", ".mat", ".npz")
+"""Files of an input folder an output must not replace: shards and records (and a corpus's manifest.json)."""
+
+
+def _clobbers(args: argparse.Namespace, outputs: list[tuple[str, str]]) -> str | None:
+    """Why writing ``outputs`` ((flag, path) pairs) would destroy what the command reads or another of
+    its outputs, or None: two outputs on one file, an output that is an input file, or an output onto a
+    shard, record or manifest in an input folder."""
+    import os
+
+    real = [(flag, value, os.path.realpath(value)) for flag, value in outputs]
+    for i, (flag, value, path) in enumerate(real):
+        for other, _, other_path in real[:i]:
+            if path == other_path:
+                return f"{flag} {value}: the same file as {other} (each output needs its own file)"
+    for attr, name in INPUTS.items():
+        given = getattr(args, attr, None)
+        for item in (given if isinstance(given, list) else [given]):
+            if item is None or not os.path.exists(item):
+                continue
+            source = os.path.realpath(item)
+            for flag, value, path in real:
+                if path == source:
+                    return f"{flag} {value}: is {name} this command reads; write it to another file"
+                if os.path.isdir(source) and os.path.dirname(path) == source and os.path.isfile(path) and (
+                        os.path.basename(path) == "manifest.json" or path.endswith(READ_IN_FOLDERS)):
+                    return f"{flag} {value}: would replace a file of {name} {item}, which this command reads"
+    return None
+
+
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse, before any work, an output file that cannot be written as asked: a path that is a folder or
-    lies under a file, and a ``--plot`` whose format matplotlib cannot write here (so no other output is
-    written before the plot fails on those).  One ConfigError naming the option and the file."""
+    lies under a file, a ``--plot`` whose format matplotlib cannot write here (so no other output is
+    written before the plot fails on those), and an output that would replace an input or another output
+    (:func:`_clobbers`).  One ConfigError naming the option and the file."""
     from pathlib import Path
 
     from .errors import ConfigError
 
+    outputs = []
     for attr, flag in FILE_OUTPUTS.items():
         value = getattr(args, attr, None)
         if value is None or (attr == "out" and args.command == "sweep"):
             continue
+        outputs.append((flag, str(value)))
         path = Path(value)
         if path.is_dir():
             raise ConfigError(f"{flag} {value}: is a folder (give a file name)")
@@ -95,6 +132,9 @@ def check_outputs(args: argparse.Namespace) -> None:
             if figure_format(path) not in figure_formats():
                 raise ConfigError(f"--plot {value}: cannot draw a {figure_format(path)!r} file (use one of "
                                   f"{', '.join(sorted(figure_formats()))}; no suffix: png)")
+    problem = _clobbers(args, outputs)
+    if problem:
+        raise ConfigError(problem)
 
 
 def os_error_line(exc: OSError) -> str:

@@ -485,6 +485,43 @@ def test_a_plot_without_a_suffix_is_a_png_and_a_closed_pipe_is_no_error(tmp_path
     assert proc.wait(timeout=60) == 0 and proc.stderr.read() == b""
 
 
+@pytest.mark.parametrize("case", ["config as --out", "--plot as --out", "manifest as --out", "shard as --json",
+                                  "record as --out", "index as --out"])
+def test_an_output_that_would_replace_an_input_or_another_output_is_refused(case, reference, cwru_dir, tmp_path,
+                                                                           capsys):
+    """simulate --out onto its own config, --out and --plot on one file, train --out onto the corpus's
+    manifest, compare --json onto the shard it reads, cwru index --out onto a record of its folder, adapt
+    --out onto its index: each replaced the input (or the other output) and said "wrote", exit 0.  Now one
+    line naming the option, exit 2, before any work, every file as it was."""
+    cfg, ref = reference
+    corpus = tmp_path / "corpus"
+    shutil.copytree(ref, corpus)
+    config = tmp_path / "one.toml"
+    shutil.copy(ROOT / "configs/cwru_ball.toml", config)
+    records = tmp_path / "cwru"
+    records.mkdir()
+    shutil.copy(cwru_dir / "1797_IR_7_DE12.npz", records)
+    (tmp_path / "index.csv").write_text("path,label,fs_hz,speed_rpm\ncwru/1797_IR_7_DE12.npz,inner_race,12000,1797\n")
+    shard = next(corpus.glob("shard-*.h5"))
+    args, problem = {
+        "config as --out": (["simulate", config, "--out", config], f"--out {config}: is the config this command reads"),
+        "--plot as --out": (["simulate", config, "--out", tmp_path / "p.png", "--plot", tmp_path / "p.png"],
+                            f"--plot {tmp_path / 'p.png'}: the same file as --out"),
+        "manifest as --out": (["train", "--data", corpus, "--out", corpus / "manifest.json"],
+                              f"--out {corpus / 'manifest.json'}: would replace a file of --data {corpus}"),
+        "shard as --json": (["compare", shard, records / "1797_IR_7_DE12.npz", "--json", shard],
+                            f"--json {shard}: is the simulated record this command reads"),
+        "record as --out": (["cwru", "index", records, "--out", records / "1797_IR_7_DE12.npz"],
+                            f"--out {records / '1797_IR_7_DE12.npz'}: would replace a file of DIR {records}"),
+        "index as --out": (["adapt", "--model", tmp_path / "m.pt", "--index", tmp_path / "index.csv", "--out",
+                            tmp_path / "index.csv"], f"--out {tmp_path / 'index.csv'}: is --index this command reads"),
+    }[case]
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    code, err = run_cli(capsys, *args)
+    assert code == 2 and err.count("\n") == 1 and err.startswith(f"faultgen: error: {problem}"), err
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+
+
 def test_a_command_s_outputs_appear_together_or_not_at_all(tmp_path, monkeypatch, capsys):
     """simulate --out R.h5 --plot P.png whose plot meets a full disk after the record was written: one line
     naming the plot, exit 1, and neither file published (the record waited for its plot) nor a temporary
