@@ -150,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     import signal
     import warnings
 
-    from .errors import ConfigError, DiskFullError, FetchError, SimulationError, Terminated, one_line
+    from .errors import (ConfigError, DiskFullError, FetchError, SimulationError, Terminated, TrainingDiverged,
+                         one_line)
     from .io.atomic import is_disk_full
 
     args = build_parser().parse_args(argv)
@@ -166,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"faultgen: error: {one_line(exc)}", file=sys.stderr)
         return 2
-    except (SimulationError, DiskFullError, FetchError) as exc:
+    except (SimulationError, DiskFullError, FetchError, TrainingDiverged) as exc:
         print(f"faultgen: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # e.g. `faultgen inspect ... | head`: the reader left, nothing to report

@@ -9,6 +9,10 @@ class SimulationError(RuntimeError):
     """The integration went unstable; the message names the parameters to change."""
 
 
+class TrainingDiverged(RuntimeError):
+    """The training loss became NaN or infinite (a learning rate or decay far too large); no model is written."""
+
+
 class FetchError(RuntimeError):
     """A download that did not give a verified file (network, server, content); exit code 1 like a full disk."""
 

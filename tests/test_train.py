@@ -315,7 +315,7 @@ def test_toml_table_then_set_then_flags(tmp_path):
 
 @pytest.mark.parametrize("text, expected", [
     ("[train]\nepochs = 0\n", "train.toml: train.epochs = 0: must be at least 1"),
-    ("[train]\nlr = -1\n", "train.toml: train.lr = -1: must be > 0"),
+    ("[train]\nlr = -1\n", "train.toml: train.lr = -1: must be in (0, 3.40282e+38]"),
     ("[train]\nepoch = 3\n", "train.toml: train.epoch = 3: unknown training option (did you mean epochs?)"),
     ("[train]\nwindows = \"sliding\"\n", "train.windows = 'sliding': must be 'grid' or 'random'"),
     ("[train]\nrecipe = \"fancy\"\n", "train.recipe = 'fancy': unknown recipe (use sim2real or plain)"),
@@ -335,7 +335,7 @@ def test_bad_training_options_name_the_option_in_one_line(tmp_path, shard, capsy
 
 def test_bad_flags_and_sets_are_one_line_errors(tmp_path, shard, capsys):
     tr = ["train", "--data", str(shard), "--out", str(tmp_path / "m.pt"), "--quiet"]
-    _one_line_error(capsys, main(tr + ["--lr", "0"]), "--lr 0.0: must be > 0")
+    _one_line_error(capsys, main(tr + ["--lr", "0"]), "--lr 0.0: must be in (0, 3.40282e+38]")
     _one_line_error(capsys, main(tr + ["--members", "0"]), "--members 0: must be at least 1")
     _one_line_error(capsys, main(tr + ["--set", "augment.gain=[3]"]),
                     "--set augment.gain=[3]: must be two numbers [low, high]")
@@ -504,3 +504,20 @@ def test_train_help_lists_every_option_with_both_recipes_defaults(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "--epochs EPOCHS passes over the training windows (default: sim2real 12, plain 10)" in out
     assert "20 % validation" in out and "--set KEY=VALUE" in out and "--coord, --no-coord" in out
+
+
+def test_a_diverging_training_is_one_line_and_writes_no_model(shard, tmp_path, capsys):
+    """--lr 1e30 drove the loss to NaN and wrote a model of NaN weights (exit 0; evaluate then called every
+    window normal); --lr 1e300 ended in a torch overflow traceback.  Now: one line naming the options, exit 1,
+    no model file; a rate beyond float32 (what the optimiser steps in) is refused as a bad value."""
+    out = tmp_path / "m.pt"
+    base = ["train", "--recipe", "plain", "--data", str(shard), "--out", str(out), "--epochs", "2", "--quiet",
+            "--val-fraction", "0", "--batch-size", "16"]
+    assert main(base + ["--lr", "1e30"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("faultgen: error: training diverged: ") and \
+        err.endswith("(--lr 1e+30, --weight-decay 0.0001: lower them); no model written\n"), err
+    assert not out.exists() and not list(tmp_path.glob(".tmp-*"))
+    assert main(base + ["--lr", "1e300"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "1e+300" in err and "3.40282e+38" in err, err

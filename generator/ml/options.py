@@ -19,7 +19,7 @@ A recipe is a named preset of the config:
 
 Precedence: the recipe's values, then the ``[train]`` table of ``--config``, then ``--set`` and the
 dedicated flags.  A bad value is a :class:`generator.errors.ConfigError` whose one line names the option
-as the user wrote it (``--epochs 0: must be at least 1``, ``train.toml: train.lr = -1: must be > 0``).
+as the user wrote it (``--epochs 0: must be at least 1``, ``train.toml: train.lr = -1: must be in (0, 3.40282e+38]``).
 """
 
 from __future__ import annotations
@@ -47,6 +47,9 @@ ADAPT_METHODS = {
     "coral": "AdaBN, then Deep CORAL: Sun & Saenko, ECCV 2016 workshops (LNCS 9915)",
 }
 DEFAULT_ADAPT_METHOD = "cbst"
+
+
+FLOAT32_MAX = 3.4028234663852886e38
 
 
 def opt(default, kind: str, help: str, *, low=None, high=None, low_open: bool = False, high_open: bool = False,
@@ -93,8 +96,10 @@ class TrainConfig:
                       "as an extra channel")
     epochs: int = opt(12, "int", "passes over the training windows", low=1)
     batch_size: int = opt(64, "int", "windows per optimiser step", low=1)
-    lr: float = opt(1e-3, "float", "peak learning rate of the one-cycle schedule", low=0, low_open=True)
-    weight_decay: float = opt(1e-4, "float", "AdamW weight decay", low=0)
+    # the optimiser steps in float32: a rate or decay beyond float32's range cannot be applied at all
+    lr: float = opt(1e-3, "float", "peak learning rate of the one-cycle schedule", low=0, low_open=True,
+                    high=FLOAT32_MAX)
+    weight_decay: float = opt(1e-4, "float", "AdamW weight decay", low=0, high=FLOAT32_MAX)
     class_weights: str = opt("balanced", "str", "weight the loss by inverse class frequency ('balanced') or not",
                              choices=("balanced", "none"))
     seed: int = opt(0, "int", "seed of the weights, dropout, shuffling, window offsets, augmentation and split",

@@ -317,6 +317,9 @@ def fit(sampler, config: TrainConfig, arch: dict, class_weights: torch.Tensor | 
                 for x, y in bar:
                     logits = net(x)
                     loss = loss_fn(logits, y)
+                    if not torch.isfinite(loss):
+                        _diverged(config, f"the loss is {loss.item()} at epoch {epoch + 1}"
+                                  + (f", model {j + 1}" if len(nets) > 1 else ""))
                     opts[j].zero_grad(set_to_none=True)
                     loss.backward()
                     opts[j].step()
@@ -336,8 +339,18 @@ def fit(sampler, config: TrainConfig, arch: dict, class_weights: torch.Tensor | 
                                               if "val_accuracy" in entry else "")
                 + f" ({time.perf_counter() - t0:.0f} s" + (f", windows {t_windows:.0f} s)" if t_windows >= 0.5 else ")"))
     sampler.close()
+    bad = sum(not bool(torch.isfinite(p).all()) for p in model.parameters())
+    if bad:  # the last steps can blow the weights up after the last finite loss
+        _diverged(config, f"{bad} weight tensors hold NaN or infinite values after the last step")
     model.eval()
     return model, history
+
+
+def _diverged(config: TrainConfig, what: str) -> None:
+    from ..errors import TrainingDiverged
+
+    raise TrainingDiverged(f"training diverged: {what} (--lr {config.lr:g}, --weight-decay {config.weight_decay:g}: "
+                           "lower them); no model written")
 
 
 def default_channels(ds_channels: Sequence[str]) -> list[str]:
