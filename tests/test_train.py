@@ -521,3 +521,15 @@ def test_a_diverging_training_is_one_line_and_writes_no_model(shard, tmp_path, c
     assert main(base + ["--lr", "1e300"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "1e+300" in err and "3.40282e+38" in err, err
+
+
+def test_the_same_records_given_twice_are_refused(shard, tmp_path, capsys):
+    """`--data C --data C` (or a corpus and one of its shards) put each record on both sides of the
+    validation split ('validating on 4 records' of 4) without a word: refused in one line."""
+    first = sorted(shard.glob("shard-*.h5"))[0]
+    for data in ([shard, shard], [shard, first]):
+        args = ["train", "--recipe", "plain", "--out", str(tmp_path / "m.pt"), "--epochs", "1", "--quiet"]
+        for d in data:
+            args += ["--data", str(d)]
+        _one_line_error(capsys, main(args), f"{first}: given twice (")
+        assert not (tmp_path / "m.pt").exists()

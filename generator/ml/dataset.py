@@ -177,17 +177,26 @@ def open_sources(paths: str | Path | Iterable[str | Path], mmap: bool = True, fs
     if isinstance(paths, (str, Path)):
         paths = [paths]
     paths = [Path(p) for p in paths]
-    shards = [ShardSource(f, mmap=mmap) for p in paths if p.suffix.lower() != ".csv" for f in corpus_files(p)]
+    files = [[p] if p.suffix.lower() == ".csv" else corpus_files(p) for p in paths]
+    seen: dict[str, Path] = {}
+    for p, fs in zip(paths, files):  # a record read twice would sit on both sides of a split: leakage
+        for f in fs:
+            key = os.path.realpath(f)
+            if key in seen:
+                via = f" (through {seen[key]} and {p})" if seen[key] != p else f" ({p} twice)"
+                raise ConfigError(f"{f}: given twice{via}; give each corpus, shard or index once")
+            seen[key] = p
+    shards = [ShardSource(f, mmap=mmap) for p, fs in zip(paths, files) if p.suffix.lower() != ".csv" for f in fs]
     rate = fs_hz if fs_hz is not None else (shards[0].fs_hz if shards else None)
     out, it = [], iter(shards)
-    for p in paths:
+    for p, fs in zip(paths, files):
         if p.suffix.lower() == ".csv":
             src = IndexSource(p, fs_hz=rate)
             if not src.n_records:
                 raise ConfigError(f"{src.name}: no records")
             out.append(src)
         else:
-            out.extend(next(it) for _ in corpus_files(p))
+            out.extend(next(it) for _ in fs)
     return out
 
 
