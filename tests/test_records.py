@@ -128,6 +128,9 @@ def test_numpy_text_and_wav(tmp_path):
     np.testing.assert_array_equal(readers.read_signal(tmp_path / "e.wav", "1"), -pcm.astype(float))
     with pytest.raises(ConfigError, match=r"e.wav: holds several signals \(0, 1\)"):
         readers.inspect(tmp_path / "e.wav")
+    counts = np.array([-128, -1, 0, 1, 127])  # 8-bit PCM stores them unsigned, from 128: read back centred
+    wavfile.write(tmp_path / "u8.wav", 8000, (counts + 128).astype(np.uint8))
+    np.testing.assert_array_equal(readers.read_signal(tmp_path / "u8.wav"), counts.astype(float))
 
 
 def write_wav24(path: Path, rate: int, counts: np.ndarray) -> Path:

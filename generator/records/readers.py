@@ -8,8 +8,8 @@ Formats (by suffix):
 * ``.csv`` / ``.txt``: numbers in columns (comma, semicolon, tab or blanks), optionally a header line
   naming them; ``#`` starts a comment;
 * ``.wav`` through :func:`scipy.io.wavfile.read`, memory-mapped where the container allows (integer
-  samples are returned as the numbers stored, 24-bit ones too: the index's ``scale`` turns them into
-  m/s^2).
+  samples are returned as the numbers stored, 24-bit ones too, 8-bit ones centred on 0 as the others
+  (they are stored unsigned, from 128): the index's ``scale`` turns them into m/s^2).
 
 ``variable`` picks the array: a name in a ``.mat``/``.npz`` file, a field inside a MATLAB struct as
 ``struct.field`` (``bearing.gs``, as many labs save their records), a column of a CSV file (its
@@ -465,7 +465,10 @@ def read_signal(path: str | Path, variable: str | None = None) -> np.ndarray:
         except (ValueError, OSError) as exc:
             raise _fail(path, f"not a readable .npy file ({type(exc).__name__}: {exc})") from None
     elif suffix == ".wav":
-        x = np.asarray(_wav_channel(path, _wav(path)[1], variable), dtype=np.float64)
+        data = _wav(path)[1]
+        x = np.asarray(_wav_channel(path, data, variable), dtype=np.float64)
+        if data.dtype == np.uint8:  # 8-bit PCM is unsigned, centred on 128 (the only unsigned .wav format)
+            x -= 128.0
     else:
         names, table = _read_table(path)
         x = _column(path, names, table, variable)
