@@ -465,7 +465,9 @@ def test_train_on_an_index_then_evaluate_it(rig, tmp_path, capsys):
     out = tmp_path / "real.pt"
     assert main(["train", "--recipe", "plain", "--data", str(rig / "index.csv"), "--out", str(out), "--epochs",
                  "1", "--quiet", "--val-fraction", "0", "--batch-size", "4"]) == 0
-    capsys.readouterr()
+    err = capsys.readouterr().err  # the rig has no ball record: said once, in one line
+    assert err == ("faultgen: warning: no training window of ball: the model gets an output for that class that it "
+                   "never learns (give records of it, or --set classes=[...] without it)\n"), err
     assert main(["evaluate", "--model", str(out), "--index", str(rig / "index.csv")]) == 0
     assert "records: 3, windows: 14" in capsys.readouterr().out
 

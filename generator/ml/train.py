@@ -417,6 +417,14 @@ def train(data, out: str | Path | None, config: TrainConfig, progress: bool = Tr
         + f"), validating on {len(parts['val'])} records ({len(val_idx)} windows); window {ds.window} at "
         f"{ds.fs_hz:g} Hz, channels {','.join(ds.channels)}, transform {ds.transform.chain}, augmentation "
         f"{config.augment_kind}")
+    empty = [c for c, n in zip(ds.classes, counts) if n == 0]
+    if empty and len(targets):
+        from ..errors import warn
+
+        warn(f"no training window of {', '.join(empty)}: the model gets an output for "
+             f"{'that class' if len(empty) == 1 else 'these classes'} that it never learns (give records of "
+             f"{'it' if len(empty) == 1 else 'them'}, or --set classes=[...] without "
+             f"{'it' if len(empty) == 1 else 'them'})")
     arch = dict(arch_for(len(channels), len(ds.classes), ds.out_length), coord=bool(config.coord))
     weights = class_weight_tensor(targets, len(ds.classes), config.class_weights)
     model, history = fit(sampler, config, arch, weights, val=(ds, val_idx), progress=progress, log=log)
