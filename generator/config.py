@@ -97,7 +97,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, with one-line errors naming the file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (Windows editors write one) is dropped
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such config file") from None
     except OSError as exc:

@@ -86,3 +86,14 @@ def test_set_records_or_repeats_that_no_case_uses_is_refused_and_a_partial_one_n
         assert apply_overrides(some, ["repeats=1"])["repeats"] == 1
     with pytest.raises(ConfigError, match=r"cwru_sim2real.toml: --set records=2: every \[\[sweep.cases\]\]"):
         load_spec(ROOT / "configs/cwru_sim2real.toml", ["records=2"])
+
+
+def test_a_config_with_a_byte_order_mark_reads_as_without(tmp_path):
+    """Windows editors start UTF-8 files with a BOM, which TOML parsers refuse ("invalid statement at line 1,
+    column 1", naming nothing): it is dropped."""
+    text = '[operating]\nspeed_rpm = 1200\n'
+    (tmp_path / "plain.toml").write_text(text, encoding="utf-8")
+    (tmp_path / "bom.toml").write_text(text, encoding="utf-8-sig")
+    assert (tmp_path / "bom.toml").read_bytes().startswith(b"\xef\xbb\xbf")
+    assert config.load(tmp_path / "bom.toml") == config.load(tmp_path / "plain.toml")
+    assert config.load(tmp_path / "bom.toml")["operating.speed_rpm"] == 1200
