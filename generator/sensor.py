@@ -355,29 +355,74 @@ def add_noise(x: np.ndarray, snr_db: float | None, rng: np.random.Generator, noi
     return x
 
 
+def where_relative(path: str | Path) -> str:
+    """`` (read from the current folder, DIR)`` for a relative path: a file key's relative path is read from
+    the folder faultgen runs in, not from the config file's folder (what a message about it must say)."""
+    import os
+
+    return "" if Path(path).is_absolute() else f" (a relative path is read from the current folder, {os.getcwd()})"
+
+
+def _unreadable(exc: Exception) -> str:
+    """Why a background file could not be read, in a few words (a damaged archive raises zipfile's,
+    zlib's, numpy's header parser's or an EOF error, none of them an OSError)."""
+    import tokenize
+
+    from .errors import one_line
+
+    if isinstance(exc, (tokenize.TokenError, SyntaxError)):
+        return "damaged: an array header does not parse"
+    if isinstance(exc, (OSError, ValueError)):
+        return one_line(exc)
+    text = one_line(exc)
+    return f"damaged: {type(exc).__name__}" + (f": {text}" if text else "")
+
+
+def _read_npz(p: Path, path: str, key: str) -> tuple[np.ndarray, float]:
+    import zipfile
+
+    from .errors import ConfigError
+
+    if not zipfile.is_zipfile(p):  # np.load would try to unpickle it ("contains pickled data")
+        raise ConfigError(f"{key}: cannot read {path} (not a zip archive: truncated, damaged or not written by "
+                          "numpy.savez)")
+    with np.load(p, allow_pickle=False) as z:
+        if "signal" not in z or "fs_hz" not in z:
+            raise ConfigError(f"{key}: {path} needs arrays 'signal' and 'fs_hz' (has {sorted(z.files)})")
+        data, fs = np.asarray(z["signal"], dtype=float), np.asarray(z["fs_hz"])
+    if fs.size != 1 or fs.dtype.kind not in "iuf" or not np.isfinite(fs).all() or fs.item() <= 0:
+        got = f"an array of shape {fs.shape}" if fs.size != 1 else repr(fs.item())
+        raise ConfigError(f"{key}: {path}: 'fs_hz' must be one positive sample rate in Hz, got {got}")
+    return data, float(fs.item())
+
+
 @lru_cache(maxsize=8)
 def _load_background(path: str, mtime: float) -> tuple[np.ndarray, float]:
+    """The background file's signal [channels, n] and sample rate; a missing array, a damaged or foreign
+    file is one ConfigError naming the key and the file (never a traceback).  Cached per (path, mtime)."""
     from .errors import ConfigError
 
     key = "signal.background_file"
     p = Path(path)
     try:
         if p.suffix == ".npz":
-            with np.load(p) as z:
-                if "signal" not in z or "fs_hz" not in z:
-                    raise ConfigError(f"{key}: {path} needs arrays 'signal' and 'fs_hz' (has {sorted(z.files)})")
-                data, fs = np.asarray(z["signal"], dtype=float), float(z["fs_hz"])
+            data, fs = _read_npz(p, path, key)
         elif p.suffix in (".h5", ".hdf5"):
             from .io.records import read_records
 
-            rec = read_records(p)
+            try:
+                rec = read_records(p)
+            except ConfigError as exc:  # "FILE: not a readable faultgen file (...)"
+                raise ConfigError(f"{key}: {exc}") from None
             data, fs = np.asarray(rec["signal"][0], dtype=float), rec["fs_hz"]
         else:
             raise ConfigError(f"{key}: {path} is neither .npz nor a faultgen .h5 file")
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(f"{key}: cannot read {path} ({exc})") from None
+    except ConfigError:
+        raise
+    except MemoryError:
+        raise
+    except Exception as exc:  # zipfile.BadZipFile, EOFError, tokenize.TokenError, zlib.error, OSError, ...
+        raise ConfigError(f"{key}: cannot read {path} ({_unreadable(exc)})") from None
     if data.ndim == 1:
         data = data[None, :]
     if data.ndim != 2 or not np.all(np.isfinite(data)):
@@ -394,7 +439,7 @@ def load_background(path: str, fs_hz: float, channels: int, length: int) -> np.n
     try:
         mtime = Path(path).stat().st_mtime
     except OSError:
-        raise ConfigError(f"{key}: no such file {path}") from None
+        raise ConfigError(f"{key}: no such file {path}{where_relative(path)}") from None
     data, fs = _load_background(str(path), mtime)
     if abs(fs - fs_hz) > 1e-9 * fs_hz:
         raise ConfigError(f"{key}: {path} is sampled at {fs:g} Hz, not signal.fs_hz = {fs_hz:g} Hz "

@@ -723,3 +723,49 @@ def test_one_thread_per_process_keeps_what_the_user_set(monkeypatch):
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
     one_thread_per_process()
     assert {v: os.environ[v] for v in THREAD_VARS} == {v: "3" if v == "OPENBLAS_NUM_THREADS" else "1" for v in THREAD_VARS}
+
+
+# --- background files ------------------------------------------------------------------------------
+
+def _damaged_npz(kind: str, path: Path) -> None:
+    """A background .npz cut short, with two bytes flipped in an array's header, or with ``fs_hz`` an array."""
+    good = path.with_name("good.npz")
+    np.savez(good, signal=np.ones(24000), fs_hz=12000.0)
+    data = bytearray(good.read_bytes())
+    if kind == "truncated":
+        data = data[:len(data) // 2]
+    elif kind == "flipped":
+        data[70] ^= 0x55  # in the first array's .npy header: numpy's header parser raises tokenize.TokenError
+        data[71] ^= 0x55
+    else:
+        np.savez(path, signal=np.ones(24000), fs_hz=np.array([12000.0, 1.0]))
+        return
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("kind, reason", [
+    ("truncated", "cannot read t.npz (not a zip archive: truncated, damaged or not written by numpy.savez)"),
+    ("flipped", "cannot read t.npz (damaged: an array header does not parse)"),
+    ("fs_array", "t.npz: 'fs_hz' must be one positive sample rate in Hz, got an array of shape (2,)"),
+])
+def test_a_damaged_background_file_is_one_line_with_exit_2(kind, reason, tmp_path, monkeypatch, capsys):
+    """A damaged .npz raised zipfile.BadZipFile, tokenize.TokenError or TypeError (a traceback, exit 1) in
+    simulate and in a sweep's planning; now one line naming the key and the file, exit 2, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    _damaged_npz(kind, tmp_path / "t.npz")
+    assert faultgen("simulate", ROOT / "configs/cwru_ball.toml", "--out", "o.h5", "--set", "signal.duration_s=0.1",
+                    "--set", 'signal.background_file="t.npz"') == 2
+    assert capsys.readouterr().err == f"faultgen: error: signal.background_file: {reason}\n"
+    cfg = write(tmp_path, MIXED.format(second='signal.background_file = "t.npz"'))
+    assert faultgen("sweep", cfg, "--out", "out", "--quiet") == 2
+    assert capsys.readouterr().err == (f"faultgen: error: {cfg}: sweep point 1 (signal.background_file='t.npz'): "
+                                       f"signal.background_file: {reason} (on_invalid = \"skip\" skips such points)\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.toml", "good.npz", "t.npz"]
+
+
+def test_a_missing_background_file_says_where_it_was_looked_for(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert faultgen("simulate", ROOT / "configs/cwru_ball.toml", "--out", "o.h5", "--set", "signal.duration_s=0.1",
+                    "--set", 'signal.background_file="bg.npz"') == 2
+    assert capsys.readouterr().err == ("faultgen: error: signal.background_file: no such file bg.npz (a relative path "
+                                       f"is read from the current folder, {tmp_path})\n")
