@@ -73,20 +73,24 @@ def indicators(x: np.ndarray) -> dict[str, float]:
 
 LINE_TOLERANCE = 0.015
 """How far (relative) a kinematic line may lie from its computed frequency: speed uncertainty and slip."""
+LINE_BACKGROUND = 0.15
+"""The neighbourhood (relative) whose median amplitude is a line's background."""
+MIN_BACKGROUND_BINS = 4
+"""Envelope-spectrum bins a line's background neighbourhood must span for its median to mean anything."""
 
 
-def shortest_for_lines(fault_hz: dict[str, float], tol: float = LINE_TOLERANCE) -> tuple[float, str, float]:
+def shortest_for_lines(fault_hz: dict[str, float]) -> tuple[float, str, float]:
     """(seconds, line name, line Hz): the shortest record whose envelope spectrum (bins of 1/duration Hz)
-    resolves the slowest of the lines :func:`fault_signature` reads (BPFO, BPFI, BSF), i.e. whose bins are
-    no wider than the +-``tol`` window around it; a shorter record's line heights compare a bin or two
-    with each other and mean nothing."""
+    gives the slowest of the lines :func:`fault_signature` reads (BPFO, BPFI, BSF) a background of
+    :data:`MIN_BACKGROUND_BINS` bins in its +-:data:`LINE_BACKGROUND` neighbourhood; a shorter record's
+    line heights compare a bin with its next one or two (a 300-sample record read as "diagnosable")."""
     name, f = min((("BPFO", fault_hz["bpfo_hz"]), ("BPFI", fault_hz["bpfi_hz"]), ("BSF", fault_hz["bsf_hz"])),
                   key=lambda item: item[1])
-    return 1.0 / (2.0 * tol * f), name, f
+    return MIN_BACKGROUND_BINS / (2.0 * LINE_BACKGROUND * f), name, f
 
 
 def line_snr(freqs: np.ndarray, amp: np.ndarray, f0: float, tol: float = LINE_TOLERANCE,
-             background: float = 0.15) -> float:
+             background: float = LINE_BACKGROUND) -> float:
     """Height of a spectral line: the largest amplitude within ``tol`` (relative) of ``f0`` over the
     median amplitude within ``background`` of it (the line's own neighbourhood left out).  A spectrum too
     coarse for those (a short record: bins wider than the tolerance) takes the bin nearest ``f0`` as the line

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal as sps
 
-from .analysis import envelope_spectrum, fault_signature, indicators, strongest_peak
+from .analysis import envelope_spectrum, fault_signature, indicators, shortest_for_lines, strongest_peak
 from .bearing import PRESETS
 from .errors import ConfigError
 
@@ -88,8 +88,12 @@ def signal_summary(x: np.ndarray, fs: float, lines: dict[str, float]) -> dict:
     out["lines_hz"] = lines
     if lines:
         fault_hz = {"bpfo_hz": lines["BPFO"], "bpfi_hz": lines["BPFI"], "bsf_hz": lines["2xBSF"] / 2}
-        out["signature"], out["line_snr"] = fault_signature(x, fs, lines["shaft"], fault_hz,
-                                                            band=(2000.0, min(5500.0, 0.45 * fs)))
+        need_s = shortest_for_lines(fault_hz)[0]
+        if len(x) / fs < need_s:  # its line heights would compare a bin or two with each other
+            out["signature"] = f"(< {need_s:.2g} s)"
+        else:
+            out["signature"], out["line_snr"] = fault_signature(x, fs, lines["shaft"], fault_hz,
+                                                                band=(2000.0, min(5500.0, 0.45 * fs)))
     return out
 
 
@@ -121,6 +125,10 @@ def load_pair(sim_path: str | Path, cwru_path: str | Path, record: int = 0, sim_
     if meta is None:
         raise ConfigError(f"{cwru_path.name}: not a known CWRU record name (e.g. 105.mat, 1797_IR_7_DE12.npz)")
     real = cwru.load(cwru.CwruFile(cwru_path, meta), cwru.check_channel(cwru_channel), fs).astype(float) * G
+    for path, x in ((sim_path, sim), (cwru_path, real)):
+        if len(x) < PSD_SEGMENT:  # the likeness's Welch segments would not fit (scipy shortens one side only)
+            raise ConfigError(f"{path}: {len(x)} samples at {fs:g} Hz, fewer than the {PSD_SEGMENT}-sample segments of "
+                              f"the PSD distance (at least {PSD_SEGMENT / fs:.3g} s)")
     bearing = meta.bearing_for(cwru.check_channel(cwru_channel)) or meta.bearing  # the faulty bearing's lines
     return {
         "fs_hz": fs,

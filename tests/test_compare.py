@@ -151,3 +151,23 @@ def test_the_real_lines_are_the_faulty_bearings_on_every_channel(sim_ball, cwru_
         assert faultgen("compare", sim_ball, cwru_dir / "1797_B_21_DE12.npz", "--channel", ch, "--json", js) == 0
         lines[ch] = json.loads(js.read_text())["real"]["lines_hz"]
     assert lines["FE"] == lines["DE"] and lines["DE"]["BPFO"] == pytest.approx(107.36, abs=0.01)  # the 6205's
+
+
+def test_a_short_simulated_record_is_refused_or_has_no_signature(cwru_dir, tmp_path, capsys):
+    """Under one 1024-sample PSD segment (600 samples) the likeness was an IndexError traceback: one line
+    naming the file, exit 2.  At 0.15 s the slowest line's background is not resolved (BSF 70.6 Hz needs 4
+    bins of 1/T Hz in its +-15 %: T >= 4 / (0.3 x 70.6) = 0.19 s): the simulated column shows no signature
+    and no line heights instead of a reading of a bin or two."""
+    real = cwru_dir / "1797_B_28_DE12.npz"
+    for seconds, name in ((0.05, "short.h5"), (0.15, "fifth.h5")):
+        assert faultgen("simulate", CONFIGS_DIR / "cwru_ball.toml", "--set", f"signal.duration_s={seconds}",
+                        "--out", tmp_path / name) == 0
+    capsys.readouterr()
+    assert faultgen("compare", tmp_path / "short.h5", real) == 2
+    err = capsys.readouterr().err
+    assert err == (f"faultgen: error: {tmp_path / 'short.h5'}: 600 samples at 12000 Hz, fewer than the 1024-sample "
+                   "segments of the PSD distance (at least 0.0853 s)\n"), err
+    assert faultgen("compare", tmp_path / "fifth.h5", real, "--json", tmp_path / "r.json") == 0
+    sim = json.loads((tmp_path / "r.json").read_text())["simulated"]
+    assert sim["signature"] == "(< 0.19 s)" and "line_snr" not in sim
+    assert "(< 0.19 s)" in capsys.readouterr().out

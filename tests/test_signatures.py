@@ -157,10 +157,10 @@ def test_signatures_command_needs_each_rows_bearing(simulated_rig, tmp_path, cap
     ("zero.npy,normal,12000,1797,cwru-6205-2rs", "row 6 (zero.npy): the record is constant"),
     ("slow.npy,normal,8000,1797,cwru-6205-2rs", "row 6 (slow.npy): --band 2000 5500: HI must lie below the Nyquist "
      "frequency of the record read at 8000 Hz"),
-    # 0.4 s at 1797 rpm: BSF 70.6 Hz needs bins of 2.1 Hz (its +-1.5 % window), 1 / (0.03 x 70.6) = 0.47 s
-    ("short.npy,normal,12000,1797,cwru-6205-2rs", "row 6 (short.npy): 4800 samples (0.4 s at 12000 Hz) are too short "
-     "to read the kinematic lines: BSF at 70.6 Hz needs envelope-spectrum bins of 2.1 Hz (its +-1.5 % window), a "
-     "record of at least 0.47 s"),
+    # 0.15 s at 1797 rpm: BSF 70.6 Hz needs 4 bins of 1/T Hz in its +-15 % neighbourhood, T >= 4 / (0.3 x 70.6)
+    ("short.npy,normal,12000,1797,cwru-6205-2rs", "row 6 (short.npy): 1800 samples (0.15 s at 12000 Hz) are too short "
+     "to read the kinematic lines: BSF at 70.6 Hz needs 4 envelope-spectrum bins in its +-15 % background, a record "
+     "of at least 0.19 s"),
 ])
 def test_signatures_refuses_a_row_it_cannot_read_naming_it(simulated_rig, tmp_path, capsys, row, message):
     """Each record is read at its own rate (an 8 kHz row cannot show a 5.5 kHz band, and says so, naming
@@ -171,7 +171,7 @@ def test_signatures_refuses_a_row_it_cannot_read_naming_it(simulated_rig, tmp_pa
 
     np.save(simulated_rig / "zero.npy", np.zeros(12000))
     np.save(simulated_rig / "slow.npy", np.random.default_rng(0).standard_normal(8000))
-    np.save(simulated_rig / "short.npy", np.random.default_rng(0).standard_normal(4800))  # read as any other record
+    np.save(simulated_rig / "short.npy", np.random.default_rng(0).standard_normal(1800))  # read as any other record
     (simulated_rig / "extra.csv").write_text((simulated_rig / "index.csv").read_text() + row + "\n")
     assert main(["signatures", "--index", str(simulated_rig / "extra.csv")]) == 2
     err = capsys.readouterr().err.strip()

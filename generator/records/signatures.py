@@ -35,7 +35,7 @@ def record_signatures(index: RecordIndex, band: Sequence[float] = BAND_HZ, thres
     instead, resampled with the anti-alias filter), one at a time.  A label that is not one of the four
     classes whose lines this reads, a record without a bearing, a band above a record's Nyquist frequency
     or a constant record is a ConfigError naming the row."""
-    from ..analysis import LINE_TOLERANCE, fault_signature, shortest_for_lines
+    from ..analysis import LINE_BACKGROUND, MIN_BACKGROUND_BINS, fault_signature, shortest_for_lines
     from ..ml import CLASSES
     from .source import IndexSource
 
@@ -68,9 +68,9 @@ def record_signatures(index: RecordIndex, band: Sequence[float] = BAND_HZ, thres
         need_s, line, line_hz = shortest_for_lines(fault_hz)
         if len(x) / src.fs_hz < need_s:
             raise ConfigError(f"{row.where}: {len(x)} samples ({len(x) / src.fs_hz:.3g} s at {src.fs_hz:g} Hz) are too "
-                              f"short to read the kinematic lines: {line} at {line_hz:.1f} Hz needs envelope-spectrum "
-                              f"bins of {2 * LINE_TOLERANCE * line_hz:.2g} Hz (its +-{100 * LINE_TOLERANCE:g} % window), "
-                              f"a record of at least {need_s:.2g} s")
+                              f"short to read the kinematic lines: {line} at {line_hz:.1f} Hz needs "
+                              f"{MIN_BACKGROUND_BINS} envelope-spectrum bins in its +-{100 * LINE_BACKGROUND:g} % "
+                              f"background, a record of at least {need_s:.2g} s")
         sig, snr = fault_signature(x, src.fs_hz, shaft_hz, fault_hz, (lo, hi), threshold)
         rows.append({"record": Path(row.path).stem, "file": row.path, "speed_rpm": row.speed_rpm,
                      "class": row.label, "signature": sig, "diagnosable": sig == row.label,
