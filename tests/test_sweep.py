@@ -769,3 +769,54 @@ def test_a_missing_background_file_says_where_it_was_looked_for(tmp_path, monkey
                     "--set", 'signal.background_file="bg.npz"') == 2
     assert capsys.readouterr().err == ("faultgen: error: signal.background_file: no such file bg.npz (a relative path "
                                        f"is read from the current folder, {tmp_path})\n")
+
+
+BG_SWEEP = """
+name = "bg"
+seed = 1
+shard_size = 1
+repeats = 3
+
+[static]
+signal.duration_s = 0.05
+model.settle_s = 0.01
+signal.background_file = "bgA.npz"
+"""
+
+
+def test_a_resume_after_the_background_file_changed_is_refused(tmp_path, monkeypatch, capsys):
+    """The background file's contents are part of the corpus's config (``input_files`` in what is hashed):
+    rewritten with other data, a shard deleted, the same command rerun, the sweep completed the corpus with
+    records of the new data (a mixed corpus that inspect --verify passed).  Now it is refused, nothing
+    written; with the file restored the resume gives the uninterrupted corpus."""
+    monkeypatch.chdir(tmp_path)
+
+    def background(seed):
+        np.savez("bgA.npz", signal=np.random.default_rng(seed).standard_normal(24000), fs_hz=12000.0)
+        return sha256_of(tmp_path / "bgA.npz")
+
+    first = background(0)
+    cfg = write(tmp_path, BG_SWEEP)
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 0
+    doc = manifest.read_manifest(tmp_path / "c")
+    assert doc["config"]["input_files"] == {"bgA.npz": first}
+    assert json.loads(read_records(tmp_path / "c" / "shard-00000.h5")["attrs"]["config_json"]) == doc["config"]
+    whole = digest(tmp_path / "c")
+    second = background(1)
+    (tmp_path / "c" / "shard-00001.h5").unlink()
+    left = digest(tmp_path / "c")
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 2
+    assert capsys.readouterr().err == (f"faultgen: error: c holds a corpus made from other input data: bgA.npz has "
+                                       f"changed since (sha256 {first[:12]}... then, {second[:12]}... now); restore "
+                                       "the file, or use --overwrite to replace the corpus or choose another --out\n")
+    assert digest(tmp_path / "c") == left
+    assert background(0) == first
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 0
+    assert digest(tmp_path / "c") == whole
+
+
+def test_a_config_without_input_files_hashes_as_before():
+    """``input_files`` is in the hashed config only where a key names a file: other corpora keep their hash."""
+    spec = sweep.with_input_files(sweep.load_spec(ROOT / "configs/smoke.toml"))
+    assert spec.input_files == () and "input_files" not in spec.to_json()
+    assert sweep.spec_sha256(spec) == sweep.spec_sha256(sweep.load_spec(ROOT / "configs/smoke.toml"))

@@ -15,11 +15,11 @@ from ..api import callable_module, sweep as _sweep
 from .backends import BACKENDS, DEFAULT_BACKEND, dask_client, workers
 from .plan import Plan, plan, record_seed
 from .run import SweepResult, run_sweep
-from .spec import SweepSpec, apply_overrides, load_spec, parse_spec, spec_json, spec_sha256
+from .spec import SweepSpec, apply_overrides, load_spec, parse_spec, spec_json, spec_sha256, with_input_files
 from .task import ShardTask, init_worker, run_shard
 
 callable_module(__name__, _sweep)
 
 __all__ = ["SweepSpec", "Plan", "ShardTask", "SweepResult", "load_spec", "parse_spec", "apply_overrides",
-           "plan", "run_sweep", "run_shard", "record_seed", "spec_json", "spec_sha256", "workers",
+           "plan", "run_sweep", "run_shard", "record_seed", "spec_json", "spec_sha256", "with_input_files", "workers",
            "dask_client", "init_worker", "BACKENDS", "DEFAULT_BACKEND"]

@@ -5,6 +5,7 @@ complete (so that an interrupted sweep resumes where it stopped), one writer per
 from __future__ import annotations
 
 import atexit
+import json
 import os
 import signal
 import sys
@@ -19,10 +20,10 @@ from .. import __version__
 from ..errors import ConfigError, DiskFullError
 from ..io import manifest
 from ..io.atomic import is_disk_full, temp_files
-from ..io.hashing import file_sha256
+from ..io.hashing import canonical_json, file_sha256
 from .backends import BACKENDS, DEFAULT_BACKEND, workers
 from .plan import plan
-from .spec import SweepSpec, spec_json, spec_sha256
+from .spec import SweepSpec, spec_json, spec_sha256, with_input_files
 from .task import ShardTask
 
 
@@ -152,12 +153,32 @@ def _dir_lock(path: Path):
         os.close(fd)
 
 
-def _check_dir(out: Path, sha: str, overwrite: bool) -> dict | None:
-    """Refuse a folder holding something else; returns the manifest to resume from (None: afresh)."""
+def _changed_input(old_config: Any, config: dict) -> str | None:
+    """Where the corpus's config and this one differ only in an input file's contents (the same path,
+    other bytes: ``input_files``), the phrase naming the first such file; else None."""
+    if not isinstance(old_config, dict):
+        return None
+    config = json.loads(canonical_json(config))  # as the manifest holds it (lists, not tuples)
+    was, now = old_config.get("input_files") or {}, config.get("input_files") or {}
+    rest = {k: v for k, v in config.items() if k != "input_files"}
+    if {k: v for k, v in old_config.items() if k != "input_files"} != rest or set(was) != set(now):
+        return None
+    path = next((p for p in sorted(now) if was[p] != now[p]), None)
+    return None if path is None else (f"{path} has changed since (sha256 {str(was[path])[:12]}... then, "
+                                      f"{now[path][:12]}... now)")
+
+
+def _check_dir(out: Path, sha: str, overwrite: bool, config: dict | None = None) -> dict | None:
+    """Refuse a folder holding something else (a corpus of another config, an input file's other contents
+    included); returns the manifest to resume from (None: afresh)."""
     old = manifest.read_manifest(out) if not overwrite else None
     if old is not None:
         if old.get("config_sha256") == sha and old.get("generator_version") == __version__:
             return old
+        changed = _changed_input(old.get("config"), config or {})
+        if changed:
+            raise ConfigError(f"{out} holds a corpus made from other input data: {changed}; restore the file, or "
+                              "use --overwrite to replace the corpus or choose another --out")
         why = (f"faultgen {old.get('generator_version')} wrote it" if old.get("config_sha256") == sha
                else f"its config_sha256 is {str(old.get('config_sha256'))[:12]}..., this config's {sha[:12]}...")
         raise ConfigError(f"{out} holds a corpus of a different config ({why}); use --overwrite to replace it "
@@ -206,13 +227,14 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: exists and is not a folder")
+    spec = with_input_files(spec)  # an input file's contents are part of the config (a resume cannot mix data)
     cfg_json, sha = spec_json(spec), spec_sha256(spec)
     if out.is_dir():
-        _check_dir(out, sha, overwrite)  # refuse early, before planning
+        _check_dir(out, sha, overwrite, spec.to_json())  # refuse early, before planning
     pl = plan(spec)
     out.mkdir(parents=True, exist_ok=True)
     with _dir_lock(out):
-        old = _check_dir(out, sha, overwrite)
+        old = _check_dir(out, sha, overwrite, spec.to_json())
         for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
             path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
         if old is None:

@@ -24,7 +24,10 @@ Layout of a sweep config (every key and value is checked against :mod:`generator
 
 A spec's normalised JSON (:func:`spec_json`, hashed by :func:`spec_sha256`) is what the manifest
 and every shard store; equal configs written differently (dotted keys or tables, 1750 or 1750.0) hash
-the same.
+the same.  A key that names an input file (:data:`FILE_KEYS`: ``signal.background_file``) names bytes
+the records depend on: :func:`with_input_files` adds each named file's SHA-256 (``input_files``) to what
+is hashed, so that a corpus resumed after the file was rewritten is refused as another config, never
+completed with records of other data.
 """
 
 from __future__ import annotations
@@ -46,6 +49,9 @@ DEFAULT_SHARD_SIZE = 32
 TOP_KEYS = ("name", "description", "seed", "repeats", "records", "shard_size", "on_invalid", "static", "sweep")
 DRAW_KINDS = ("uniform", "loguniform", "choice")
 SPEC_WORDS = {"start", "stop", "num", "log", "all", "exclude", *DRAW_KINDS}
+FILE_KEYS = ("signal.background_file",)
+"""Registry keys whose value is an input file's path (as written: a relative path is read from the current
+folder); the file's bytes are part of the corpus's config (:func:`with_input_files`)."""
 NOT_SWEEPABLE = {
     "seed": "each record's seed is derived from the top-level `seed` and the record's index",
     "signal.fs_hz": "every record of a corpus has the same sample rate and length; set it in [static]",
@@ -114,6 +120,7 @@ class SweepSpec:
     cases: tuple[Case, ...]
     description: str = ""
     source: str = ""  # the file it was read from, for error messages (not hashed)
+    input_files: tuple[tuple[str, str], ...] = ()  # (path as written, sha256) of each FILE_KEYS file (hashed)
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -125,10 +132,27 @@ class SweepSpec:
         return tuple(keys)
 
     def to_json(self) -> dict:
-        """The normalised config (what is hashed and stored in the manifest and in every shard)."""
-        return {"name": self.name, "seed": self.seed, "shard_size": self.shard_size,
-                "on_invalid": self.on_invalid, "static": dict(sorted(self.static.items())),
-                "cases": [c.to_json() for c in self.cases]}
+        """The normalised config (what is hashed and stored in the manifest and in every shard); with
+        ``input_files`` (path -> sha256) only where the spec names input files, so that the config of a
+        sweep without them hashes as it always did."""
+        out = {"name": self.name, "seed": self.seed, "shard_size": self.shard_size,
+               "on_invalid": self.on_invalid, "static": dict(sorted(self.static.items())),
+               "cases": [c.to_json() for c in self.cases]}
+        if self.input_files:
+            out["input_files"] = dict(self.input_files)
+        return out
+
+    def file_paths(self) -> dict[str, str]:
+        """Every input file the spec names (a :data:`FILE_KEYS` value, static, on an axis or a choice draw),
+        in sorted order -> the key that names it."""
+        found: dict[str, str] = {}
+        for key in FILE_KEYS:
+            values = [self.static.get(key)]
+            for case in self.cases:
+                values += [v[a.keys.index(key)] for a in case.axes if key in a.keys for v in a.values]
+                values += [v for d in case.draws if d.key == key for v in d.args]
+            found.update((v, key) for v in values if isinstance(v, str) and v)
+        return dict(sorted(found.items()))
 
     def with_shard_size(self, shard_size: int | None) -> "SweepSpec":
         if shard_size is None:
@@ -463,6 +487,27 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
         raise ConfigError(f"{path}: {exc}") from None
 
 
+def with_input_files(spec: SweepSpec) -> SweepSpec:
+    """The spec with the SHA-256 of every input file it names (:meth:`SweepSpec.file_paths`) in its
+    ``input_files``: the file's contents become part of the config, so that a corpus is never resumed with
+    records made from other data than its first shards were (rewritten file, same path: another
+    config_sha256, refused as such).  Read here, in the driver, once per run; a missing or unreadable file
+    is one ConfigError naming the key and the file."""
+    from ..io.hashing import file_sha256
+    from ..sensor import where_relative
+
+    where = f"{spec.source}: " if spec.source else ""
+    hashes = []
+    for path, key in spec.file_paths().items():
+        try:
+            hashes.append((path, file_sha256(path)))
+        except FileNotFoundError:
+            raise ConfigError(f"{where}{key}: no such file {path}{where_relative(path)}") from None
+        except OSError as exc:
+            raise ConfigError(f"{where}{key}: cannot read {path} ({exc.strerror or exc})") from None
+    return dataclasses.replace(spec, input_files=tuple(hashes))
+
+
 def spec_json(spec: SweepSpec) -> str:
     """The canonical JSON of the spec's normalised config (stored in the manifest and every shard)."""
     return canonical_json(spec.to_json())
@@ -473,5 +518,5 @@ def spec_sha256(spec: SweepSpec) -> str:
     return canonical_sha256(spec.to_json())
 
 
-__all__ = ["Axis", "Draw", "Case", "SweepSpec", "parse_spec", "load_spec", "apply_overrides", "spec_json",
-           "spec_sha256"]
+__all__ = ["Axis", "Draw", "Case", "SweepSpec", "FILE_KEYS", "parse_spec", "load_spec", "apply_overrides",
+           "spec_json", "spec_sha256", "with_input_files"]
