@@ -820,3 +820,50 @@ def test_a_config_without_input_files_hashes_as_before():
     spec = sweep.with_input_files(sweep.load_spec(ROOT / "configs/smoke.toml"))
     assert spec.input_files == () and "input_files" not in spec.to_json()
     assert sweep.spec_sha256(spec) == sweep.spec_sha256(sweep.load_spec(ROOT / "configs/smoke.toml"))
+
+
+# --- the Dask scheduler ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("address, why", [
+    ("tcp://localhost", "expected tcp://HOST:PORT, e.g. tcp://localhost:8786 (no port)"),
+    ("tcp://localhost:http", "expected tcp://HOST:PORT, e.g. tcp://localhost:8786 (the port is not a number)"),
+    ("http://localhost:8786", "unknown address scheme 'http' (distributed knows inproc, tcp, tls, ucx, ws, wss; "
+                              "e.g. tcp://localhost:8786)"),
+])
+def test_a_malformed_scheduler_address_is_one_line_with_exit_2(address, why, tiny_cfg, tmp_path, capsys):
+    """It was a 46-55-line ValueError traceback from distributed.Client, exit 1, and a manifest of 0 shards
+    in the folder the sweep had made."""
+    pytest.importorskip("distributed")
+    for extra in ((), ("--dry-run",)):
+        assert faultgen("sweep", tiny_cfg, "--out", tmp_path / "o", "--scheduler", address, "--quiet", *extra) == 2
+        assert capsys.readouterr().err == f"faultgen: error: --scheduler {address}: {why}\n"
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(sweep.spec.ConfigError, match=f"^--scheduler {address}: "):
+        sweep.run_sweep(sweep.load_spec(tiny_cfg), tmp_path / "o", backend="dask", scheduler=address)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scheduler_that_cannot_be_reached_leaves_nothing_behind(tiny_cfg, reference, tmp_path, monkeypatch,
+                                                                  capsys):
+    """The workers start before anything is written: a folder the sweep made is removed again, a corpus
+    there already (being resumed, or to be replaced with --overwrite) is left as it was."""
+    distributed = pytest.importorskip("distributed")
+
+    def unreachable(address, **kwargs):
+        raise OSError(f"Timed out trying to connect to {address} after 20 s")
+
+    monkeypatch.setattr(distributed, "Client", unreachable)
+    line = ("faultgen: error: --scheduler tcp://127.0.0.1:1: cannot connect (OSError: Timed out trying to connect "
+            "to tcp://127.0.0.1:1 after 20 s)\n")
+    new = tmp_path / "new" / "corpus"
+    assert faultgen("sweep", tiny_cfg, "--out", new, "--scheduler", "tcp://127.0.0.1:1", "--quiet") == 2
+    assert capsys.readouterr().err == line
+    assert list(tmp_path.iterdir()) == []
+    part = tmp_path / "part"
+    shutil.copytree(reference, part)
+    (part / manifest.shard_name(2)).unlink()
+    before = digest(part)
+    for extra in ((), ("--overwrite",)):
+        assert faultgen("sweep", tiny_cfg, "--out", part, "--scheduler", "tcp://127.0.0.1:1", "--quiet", *extra) == 2
+        assert capsys.readouterr().err == line
+        assert digest(part) == before

@@ -44,6 +44,10 @@ def run(args: argparse.Namespace) -> int:
     backend = args.backend or ("dask" if args.scheduler else DEFAULT_BACKEND)
     if args.scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
+    if args.scheduler:
+        from ..sweep.backends import check_scheduler
+
+        check_scheduler(args.scheduler)  # before the config is read (--dry-run too)
     spec = load_spec(args.config, args.overrides).with_shard_size(args.shard_size)
     out = Path(args.out) if args.out else Path("datasets") / spec.name
     if args.dry_run:

@@ -234,6 +234,38 @@ def _fork_pool(jobs: int, tick: Callable[[], None] | None = None) -> Iterator[Ma
             _task.set_progress(previous)
 
 
+HOST_PORT_SCHEMES = ("tcp", "tls", "ws", "wss")
+"""distributed's address schemes of the form ``SCHEME://HOST:PORT`` (a bare ``HOST:PORT`` is tcp)."""
+
+
+def check_scheduler(address: str) -> None:
+    """Refuse, before anything is planned or written, a ``--scheduler`` address that distributed cannot
+    read: a scheme it does not know (``http://``), a tcp address without its port (``tcp://localhost``),
+    a port out of range.  One ConfigError naming the option (distributed raised a ValueError from deep in
+    ``Client()``, a 50-line traceback).  Whether the scheduler answers is for :func:`dask_client` to find."""
+    try:
+        from distributed.comm import get_address_host_port, parse_address
+        from distributed.comm.registry import backends, get_backend
+    except ImportError:
+        raise ConfigError("--backend dask needs the distributed extra: pip install 'faultgen[distributed]'") from None
+    example = "e.g. tcp://localhost:8786"
+    scheme, _ = parse_address(address, strict=False)
+    try:
+        get_backend(scheme)
+    except ValueError:
+        raise ConfigError(f"--scheduler {address}: unknown address scheme {scheme!r} (distributed knows "
+                          f"{', '.join(sorted(backends))}; {example})") from None
+    if scheme not in HOST_PORT_SCHEMES:
+        return
+    try:
+        _host, port = get_address_host_port(address)
+        why = None if 0 < port < 65536 else f"port {port} is not in 1-65535"
+    except ValueError as exc:
+        why = "no port" if "missing port" in str(exc) else "the port is not a number"
+    if why:
+        raise ConfigError(f"--scheduler {address}: expected {scheme}://HOST:PORT, {example} ({why})")
+
+
 @contextmanager
 def dask_client(jobs: int, scheduler: str | None):
     """A ``distributed.Client`` on ``scheduler``, or on a local cluster of ``jobs`` one-thread processes."""

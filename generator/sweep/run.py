@@ -11,7 +11,8 @@ import signal
 import sys
 import threading
 import time
-from contextlib import contextmanager
+import warnings
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,7 +22,7 @@ from ..errors import ConfigError, DiskFullError
 from ..io import manifest
 from ..io.atomic import is_disk_full, temp_files
 from ..io.hashing import canonical_json, file_sha256
-from .backends import BACKENDS, DEFAULT_BACKEND, workers
+from .backends import BACKENDS, DEFAULT_BACKEND, check_scheduler, workers
 from .plan import plan
 from .spec import SweepSpec, spec_json, spec_sha256, with_input_files
 from .task import ShardTask
@@ -131,6 +132,16 @@ def _reconcile(out: Path, book: manifest.ManifestLedger, harvest) -> int:
     return added
 
 
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (deepest first) where they are empty: those a sweep created before it failed to
+    start, so that it leaves nothing behind."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
 @contextmanager
 def _dir_lock(path: Path):
     """An exclusive flock on the corpus folder itself (no lock file left behind; skipped where
@@ -220,6 +231,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
         raise ConfigError(f"--on-error: expected 'fail' or 'skip', got {on_error!r}")
     if scheduler and backend != "dask":
         raise ConfigError("--scheduler needs --backend dask")
+    if scheduler:
+        check_scheduler(scheduler)  # before planning: a malformed address is an input mistake (exit 2)
     jobs = (os.cpu_count() or 1) if jobs == -1 else jobs
     if jobs < 1:
         raise ConfigError(f"--jobs: expected a positive number or -1, got {jobs}")
@@ -232,16 +245,15 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     if out.is_dir():
         _check_dir(out, sha, overwrite, spec.to_json())  # refuse early, before planning
     pl = plan(spec)
+    created = [p for p in (out, *out.parents) if not p.exists()]  # removed again if no worker starts
     out.mkdir(parents=True, exist_ok=True)
     with _dir_lock(out):
         old = _check_dir(out, sha, overwrite, spec.to_json())
-        for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
-            path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
-        if old is None:
-            (out / manifest.MANIFEST).unlink(missing_ok=True)
         book = manifest.ManifestLedger(out, plan_header(pl, sha), __version__, pl.point_of)
-        result = SweepResult(out, pl.n_records, 0, 0, len(pl.skipped), pl.n_shards, 0,
-                             resumed_from=book.adopt(old) if old else 0)  # every listed shard's sha256 checked
+        with warnings.catch_warnings(record=True) as adopted:  # shards to redo: said once the workers run
+            warnings.simplefilter("always")
+            result = SweepResult(out, pl.n_records, 0, 0, len(pl.skipped), pl.n_shards, 0,
+                                 resumed_from=book.adopt(old) if old else 0)  # every listed shard's sha256 checked
         pending = [i for i in range(pl.n_shards) if i not in book.shards]
         live: dict[str, Any] = {}  # the progress bar and counts, once they exist (see _refresh)
 
@@ -253,22 +265,32 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
             return DiskFullError(f"{out}: no space left on device after {len(book.shards)} of {pl.n_shards} "
                                  "shards; free space and rerun the same command to resume")
 
-        if pending:  # a finished corpus needs no write at all (a read-only copy can be rerun)
-            try:
-                book.write(complete=False)
-            except OSError as exc:
-                if is_disk_full(exc):
-                    raise disk_full() from None
-                raise
         tasks = (ShardTask(str(out.resolve()), i, *pl.shard_range(i),
                            tuple(pl.record_config(r) for r in range(*pl.shard_range(i))),
                            cfg_json, on_error) for i in pending)
         stopped = False
         ended = False  # the loop ended without an exception
+        begun = False  # the workers run and the first manifest is written: from now on the last one is written
         harvest = None
         with _StopSignals() as signals:
+            stack = ExitStack()
+            try:  # the workers first (a Dask scheduler that cannot be reached): until they run, nothing is written
+                map_tasks = stack.enter_context(
+                    workers(jobs if pending else 1, backend if pending else "loky", scheduler, tick))
+            except BaseException:
+                _remove_empty(created)  # the folders this run made, still empty
+                raise
+            for w in adopted:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             try:
-                with workers(jobs if pending else 1, backend if pending else "loky", scheduler, tick) as map_tasks:
+                with stack:
+                    for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
+                        path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
+                    if old is None:
+                        (out / manifest.MANIFEST).unlink(missing_ok=True)
+                    if pending:  # a finished corpus needs no write at all (a read-only copy can be rerun)
+                        book.write(complete=False)  # a full disk here: no manifest written, nothing to list
+                    begun = True
                     harvest = getattr(map_tasks, "harvest", None)
                     from tqdm.auto import tqdm
 
@@ -305,15 +327,16 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
             finally:
                 # the workers are stopped: what they published is listed or removed, then the last manifest
                 signals.hold()
-                result.shards_this_run += _reconcile(out, book, harvest)
-                result.complete = not stopped and len(book.shards) == pl.n_shards
-                try:
-                    book.write(complete=result.complete)  # last, and atomically
-                except OSError as exc:
-                    if not is_disk_full(exc):
-                        raise
-                    if ended:  # else an exception is on its way; the manifest on disk stays the last one written
-                        raise disk_full() from None
+                if begun:
+                    result.shards_this_run += _reconcile(out, book, harvest)
+                    result.complete = not stopped and len(book.shards) == pl.n_shards
+                    try:
+                        book.write(complete=result.complete)  # last, and atomically
+                    except OSError as exc:
+                        if not is_disk_full(exc):
+                            raise
+                        if ended:  # else an exception is on its way; the manifest on disk stays the last one written
+                            raise disk_full() from None
     result.shards_done = len(book.shards)
     result.n_records = book.n_records
     result.n_failed = len(book.failed)
