@@ -867,3 +867,52 @@ def test_a_scheduler_that_cannot_be_reached_leaves_nothing_behind(tiny_cfg, refe
         assert faultgen("sweep", tiny_cfg, "--out", part, "--scheduler", "tcp://127.0.0.1:1", "--quiet", *extra) == 2
         assert capsys.readouterr().err == line
         assert digest(part) == before
+
+
+# --- the size of a plan ----------------------------------------------------------------------------
+
+HUGE = """
+name = "huge"
+{top}
+[static]
+signal.duration_s = 0.05
+
+[sweep]
+{sweep}
+"""
+
+
+@pytest.mark.parametrize("top, axes, message", [
+    ("records = 100000000000", "signal.snr_db = {uniform = [0, 30]}",
+     "sweep: 100000000000 records (1 grid point x records = 100000000000 x repeats = 1), more than the 10000000 "
+     "records a sweep may plan (split it into several corpora)"),
+    ("", "operating.speed_rpm = {start = 1700, stop = 1800, num = 100000000}",
+     "sweep.operating.speed_rpm.num: 100000000 values, more than the 10000000 records a sweep may plan (split the "
+     "range over several corpora)"),
+    ("repeats = 2", "operating.speed_rpm = {start = 1700, stop = 1800, num = 10000}\n"
+                    "operating.radial_load_n = {start = 0, stop = 1000, num = 10000}\n"
+                    "[[sweep.cases]]\nfault.type = 'none'\n[[sweep.cases]]\nfault.type = 'ball'\nrepeats = 3",
+     "sweep.cases[1]: 300000000 records (100000000 grid points x repeats = 3, of 500000000 in all), more than the "
+     "10000000 records a sweep may plan (split it into several corpora)"),
+])
+def test_a_sweep_too_large_to_plan_is_refused_from_its_counts(top, axes, message, tmp_path, capsys):
+    """A plan of 10^11 records (or an axis of 10^8 values) was built point by point, growing to 6 GB under
+    --dry-run; now the counts are checked before any list is built: one line, exit 2."""
+    cfg = write(tmp_path, HUGE.format(top=top, sweep=axes))
+    for extra in ((), ("--dry-run",)):
+        assert faultgen("sweep", cfg, "--out", tmp_path / "o", "--quiet", *extra) == 2
+        assert capsys.readouterr().err == f"faultgen: error: {cfg}: {message}\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfg.toml"]
+
+
+def test_the_plan_limit_counts_records_exactly(monkeypatch):
+    """Up to MAX_RECORDS records pass (grid points x draws x repeats, summed over the cases), one more does not."""
+    monkeypatch.setattr(sweep.spec, "MAX_RECORDS", 12)
+    doc = {"repeats": 2, "records": 3, "sweep": {"operating": {"speed_rpm": [1730, 1750]},
+                                                 "signal": {"snr_db": {"uniform": [0, 30]}}}}
+    assert sum(c.n_points * c.repeats for c in sweep.parse_spec(doc).cases) == 12
+    with pytest.raises(sweep.spec.ConfigError, match=r"^sweep: 14 records \(2 grid points x records = 7 x "
+                                                     r"repeats = 1\), more than the 12 records"):
+        sweep.parse_spec({**doc, "repeats": 1, "records": 7})
+    with pytest.raises(sweep.spec.ConfigError, match=r"^sweep.operating.speed_rpm.num: 13 values, more than the 12"):
+        sweep.parse_spec({"sweep": {"operating": {"speed_rpm": {"start": 1, "stop": 2, "num": 13}}}})

@@ -49,6 +49,13 @@ DEFAULT_SHARD_SIZE = 32
 TOP_KEYS = ("name", "description", "seed", "repeats", "records", "shard_size", "on_invalid", "static", "sweep")
 DRAW_KINDS = ("uniform", "loguniform", "choice")
 SPEC_WORDS = {"start", "stop", "num", "log", "all", "exclude", *DRAW_KINDS}
+MAX_RECORDS = 10_000_000
+"""The most records one sweep may plan, checked from the counts before any per-point list is built (a
+``records = 100000000000`` draw grew the planning process to 6 GB before it was killed).  The plan holds
+every point in memory and checks each one in this process (about 0.3 kB and 0.5 ms a point: 3 GB and over
+an hour at this limit), and 10^7 records of the shortest useful length (0.05 s at 12 kHz, two float32
+channels: 4.8 kB) are 48 GB of shards, 1 s records 960 GB; the corpora of ``configs/`` plan thousands.
+A range's ``num`` is held to the same limit before its values are made."""
 FILE_KEYS = ("signal.background_file",)
 """Registry keys whose value is an input file's path (as written: a relative path is read from the current
 folder); the file's bytes are part of the corpus's config (:func:`with_input_files`)."""
@@ -206,6 +213,9 @@ def _grid_values(key: str, param: Param, value: Any, where: str) -> list[Any]:
     if param.kind not in ("float", "int"):
         raise ConfigError(f"{where}: a range needs a numeric key")
     num = _check_count(f"{where}.num", value["num"], low=1)
+    if num > MAX_RECORDS:
+        raise ConfigError(f"{where}.num: {num} values, more than the {MAX_RECORDS} records a sweep may plan "
+                          "(split the range over several corpora)")
     start, stop, log = value["start"], value["stop"], value.get("log", False)
     for name, v in (("start", start), ("stop", stop)):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -413,9 +423,30 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
     if records is not None and not any(c.draws for c in cases):
         raise ConfigError("records: records = N counts random draws, and [sweep] has none "
                           "(use repeats for several records per point)")
+    _check_total(cases, "cases" in found)
     description = doc.get("description", "")
     return SweepSpec(name, seed, shard_size, on_invalid, static, tuple(cases),
                      description if isinstance(description, str) else "")
+
+
+def _check_total(cases: list[Case], with_cases: bool) -> None:
+    """Refuse a sweep of more than :data:`MAX_RECORDS` records, from its counts alone (nothing is listed),
+    naming the count and the case that holds most of it."""
+    sizes = [math.prod(len(a.values) for a in c.axes) * c.records * c.repeats for c in cases]
+    total = sum(sizes)
+    if total <= MAX_RECORDS:
+        return
+    n = max(range(len(cases)), key=sizes.__getitem__)
+    case = cases[n]
+    grid = math.prod(len(a.values) for a in case.axes)
+    parts = [f"{grid} grid point{'s' if grid != 1 else ''}"]
+    if case.draws:
+        parts.append(f"records = {case.records}")
+    parts.append(f"repeats = {case.repeats}")
+    where = f"sweep.cases[{n}]" if with_cases else "sweep"
+    share = f", of {total} in all" if len(cases) > 1 else ""
+    raise ConfigError(f"{where}: {sizes[n]} records ({' x '.join(parts)}{share}), more than the {MAX_RECORDS} "
+                      "records a sweep may plan (split it into several corpora)")
 
 
 OVERRIDABLE_TOP = tuple(k for k in TOP_KEYS if k not in ("description", "static", "sweep"))  # --set KEY=V
@@ -518,5 +549,5 @@ def spec_sha256(spec: SweepSpec) -> str:
     return canonical_sha256(spec.to_json())
 
 
-__all__ = ["Axis", "Draw", "Case", "SweepSpec", "FILE_KEYS", "parse_spec", "load_spec", "apply_overrides",
+__all__ = ["Axis", "Draw", "Case", "SweepSpec", "FILE_KEYS", "MAX_RECORDS", "parse_spec", "load_spec", "apply_overrides",
            "spec_json", "spec_sha256", "with_input_files"]
