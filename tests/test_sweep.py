@@ -916,3 +916,31 @@ def test_the_plan_limit_counts_records_exactly(monkeypatch):
         sweep.parse_spec({**doc, "repeats": 1, "records": 7})
     with pytest.raises(sweep.spec.ConfigError, match=r"^sweep.operating.speed_rpm.num: 13 values, more than the 12"):
         sweep.parse_spec({"sweep": {"operating": {"speed_rpm": {"start": 1, "stop": 2, "num": 13}}}})
+
+
+# --- workers ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("backend", ["fork", "loky"])
+def test_jobs_are_capped_to_the_shards_to_do(backend, tiny_cfg, reference, tmp_path, monkeypatch):
+    """--jobs 40 started 40 workers (loky: 40 fresh interpreters) for 2 shards to do; now as many as there are
+    shards to do, the same bytes."""
+    if backend == "fork" and sys.platform != "linux":
+        pytest.skip("fork workers are for Linux")
+    from generator.sweep import run
+
+    started = []
+
+    def counted(jobs, *args, **kwargs):
+        started.append(jobs)
+        return sweep.workers(jobs, *args, **kwargs)
+
+    monkeypatch.setattr(run, "workers", counted)
+    out = tmp_path / "c"
+    shutil.copytree(reference, out)
+    for i in (1, 4):
+        (out / manifest.shard_name(i)).unlink()
+    assert faultgen("sweep", tiny_cfg, "--out", out, "--jobs", 40, "--backend", backend, "--quiet") == 0
+    assert started == [2] and digest(out) == digest(reference)
+    fresh = tmp_path / "fresh"
+    assert faultgen("sweep", tiny_cfg, "--out", fresh, "--jobs", 40, "--backend", backend, "--quiet") == 0
+    assert started == [2, N_SHARDS] and digest(fresh) == digest(reference)

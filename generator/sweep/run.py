@@ -275,8 +275,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
         with _StopSignals() as signals:
             stack = ExitStack()
             try:  # the workers first (a Dask scheduler that cannot be reached): until they run, nothing is written
-                map_tasks = stack.enter_context(
-                    workers(jobs if pending else 1, backend if pending else "loky", scheduler, tick))
+                map_tasks = stack.enter_context(  # no more workers than shards to do (each a process to start)
+                    workers(min(jobs, len(pending)) or 1, backend if pending else "loky", scheduler, tick))
             except BaseException:
                 _remove_empty(created)  # the folders this run made, still empty
                 raise
