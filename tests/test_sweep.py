@@ -944,3 +944,16 @@ def test_jobs_are_capped_to_the_shards_to_do(backend, tiny_cfg, reference, tmp_p
     fresh = tmp_path / "fresh"
     assert faultgen("sweep", tiny_cfg, "--out", fresh, "--jobs", 40, "--backend", backend, "--quiet") == 0
     assert started == [2, N_SHARDS] and digest(fresh) == digest(reference)
+
+
+def test_an_invalid_point_of_many_drawn_values_names_the_failing_key_first_and_counts_the_rest(tmp_path, capsys):
+    """The sim-to-real template at 12 kHz: its first point draws ~50 values and fails on the anti-alias cut-off;
+    the line listed every value (about 3000 characters, the reason at the end).  Now the values the reason
+    names and the first few others, then how many more."""
+    code = cli.main(["sweep", str(ROOT / "configs/template_sim2real.toml"), "--set", "signal.fs_hz=12000", "--dry-run",
+                     "--out", str(tmp_path / "c")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and len(err) < 800, err
+    label = err.split("sweep point 0 (", 1)[1].split("): ", 1)[0]
+    assert "acquisition.lowpass_hz=" in label and label.endswith(" more drawn values") and label.count("=") == 6, label
+    assert "acquisition.lowpass_hz = " in err.split("): ", 1)[1]  # the reason, whole

@@ -30,9 +30,19 @@ def record_seed(root_seed: int, record_index: int) -> int:
     return int(state[0] >> np.uint64(1))
 
 
-def point_label(point: Mapping[str, Any]) -> str:
-    """A point's swept values as ``key=value, ...`` (for error messages)."""
-    return ", ".join(f"{k}={v!r}" for k, v in point.items()) or "static keys only"
+def point_label(point: Mapping[str, Any], about: str = "", most: int = 6) -> str:
+    """A point's swept values as ``key=value, ...`` (for error messages); of a point of more than ``most``
+    values, those whose key the message ``about`` names and the first others, then how many more (a
+    domain-randomised point draws sixty: the line was thousands of characters, its reason at the end)."""
+    if not point:
+        return "static keys only"
+    keys = list(point)
+    if len(keys) > most:
+        named = [k for k in keys if k in about]
+        shown = set(named + [k for k in keys if k not in named][:max(0, most - len(named))])
+        keys = [k for k in keys if k in shown]
+    text = ", ".join(f"{k}={point[k]!r}" for k in keys)
+    return text + (f", and {len(point) - len(keys)} more drawn values" if len(keys) < len(point) else "")
 
 
 @dataclass
@@ -119,7 +129,7 @@ def plan(spec: SweepSpec) -> Plan:
             check(cfg)
         except ConfigError as exc:
             if spec.on_invalid == "error":
-                raise ConfigError(f"{where}sweep point {index} ({point_label(point)}): {exc} "
+                raise ConfigError(f"{where}sweep point {index} ({point_label(point, str(exc))}): {exc} "
                                   "(on_invalid = \"skip\" skips such points)") from None
             skipped.append({"point": index, "params": point, "reason": str(exc)})
             continue
@@ -140,6 +150,6 @@ def plan(spec: SweepSpec) -> Plan:
     try:  # one full check (static solution, step size, sample rate) before any record is simulated
         prepare(cfg)
     except ConfigError as exc:
-        raise ConfigError(f"{where}sweep point {point_ids[0]} ({point_label(points[0])}): {exc}") from None
+        raise ConfigError(f"{where}sweep point {point_ids[0]} ({point_label(points[0], str(exc))}): {exc}") from None
     fs = cfg["signal.fs_hz"]
     return Plan(spec, points, point_ids, repeats, skipped, fs, int(round(cfg["signal.duration_s"] * fs)))
