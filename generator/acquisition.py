@@ -133,7 +133,8 @@ def apply_filters(x: np.ndarray, sections: list[np.ndarray]) -> np.ndarray:
 def quantise(x: np.ndarray, bits: int, full_scale: float) -> np.ndarray:
     """Mid-tread quantisation to ``bits`` over +-``full_scale`` (codes -2^(bits-1) .. 2^(bits-1) - 1)."""
     step = 2.0 * full_scale / 2.0**bits
-    codes = np.clip(np.round(x / step), -(2.0 ** (bits - 1)), 2.0 ** (bits - 1) - 1)
+    with np.errstate(over="ignore"):  # a sample beyond the float range in steps saturates like any over full scale
+        codes = np.clip(np.round(x / step), -(2.0 ** (bits - 1)), 2.0 ** (bits - 1) - 1)
     return codes * step
 
 

@@ -135,6 +135,19 @@ def test_quantisation_step_error_and_clipping():
     assert q.max() == pytest.approx(fs_m - step) and q.min() == pytest.approx(-fs_m)
 
 
+
+def test_a_step_too_fine_for_the_float_range_saturates_without_a_warning():
+    """32 bits over +-1e-300 m/s^2: x / step overflows a double; the ADC saturates at its end codes, as for
+    any sample over full scale, without numpy's overflow warning (it reached the user naming no key)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        q = acquisition.quantise(np.array([-1.0, 0.0, 1e-320, 1.0]), 32, 1e-300)
+    step = 2 * 1e-300 / 2.0**32
+    assert q.tolist() == [-(2.0**31) * step, 0.0, 0.0, (2.0**31 - 1) * step]
+
+
 # --- background ------------------------------------------------------------------------------------
 
 def _draw(fs=12000.0, seconds=20.0, **kw):
