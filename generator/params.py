@@ -326,7 +326,8 @@ PARAMS: tuple[Param, ...] = (
     _p("signal", "noise_rms", "float", 0.0, "m/s^2", "additive white Gaussian noise of a fixed RMS (a sensor "
        "floor, the same for every class; added after snr_db's noise)", low=0, high=1e6),
     _p("signal", "background_file", "str", None, "", "a recorded healthy signal (.npz with 'signal' and "
-       "'fs_hz', or a faultgen .h5) into which the simulated response is mixed", optional=True),
+       "'fs_hz', or a faultgen .h5) into which the simulated response is mixed; a relative path is read from "
+       "the folder the command runs in", optional=True),
     _p("signal", "background_scale", "float", 1.0, "", "factor converting the background to m/s^2 "
        "(9.80665 for a record in g)", low=0, high=1e6),
 )
