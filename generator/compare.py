@@ -160,9 +160,9 @@ def format_comparison(rep: dict) -> str:
         s, r = sim["lines_hz"].get(name), real["lines_hz"].get(name)
         out.append(f"{name + ' (Hz)':22s}{'' if s is None else f'{s:.2f}':>14s}{f'{r:.2f}':>14s}")
     for cls, label in (("outer_race", "BPFO"), ("inner_race", "BPFI"), ("ball", "2xBSF|BSF")):
-        s, r = sim.get("line_snr", {}).get(cls), real["line_snr"][cls]
-        out.append(f"{label + ' line/bg':22s}{'' if s is None else f'{s:.1f}':>14s}{f'{r:.1f}':>14s}")
-    out.append(f"{'signature':22s}{sim.get('signature', ''):>14s}{real['signature']:>14s}")
+        s, r = (side.get("line_snr", {}).get(cls) for side in (sim, real))  # none for a record too short for them
+        out.append(f"{label + ' line/bg':22s}{'' if s is None else f'{s:.1f}':>14s}{'' if r is None else f'{r:.1f}':>14s}")
+    out.append(f"{'signature':22s}{sim.get('signature', ''):>14s}{real.get('signature', ''):>14s}")
     lo, hi = PSD_DISTANCE_BAND_HZ
     out.append(f"psd distance {lo:.0f}-{hi:.0f} Hz: {rep['psd_distance_db']:.2f} dB RMS (normalised Welch PSDs, "
                f"{PSD_SEGMENT}-sample segments)")

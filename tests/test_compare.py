@@ -171,3 +171,11 @@ def test_a_short_simulated_record_is_refused_or_has_no_signature(cwru_dir, tmp_p
     sim = json.loads((tmp_path / "r.json").read_text())["simulated"]
     assert sim["signature"] == "(< 0.19 s)" and "line_snr" not in sim
     assert "(< 0.19 s)" in capsys.readouterr().out
+    # the real record too short for its lines (1500 samples of a CWRU record): the real column reads the same
+    import numpy as np
+
+    z = np.load(cwru_dir / "1750_IR_7_DE12.npz")
+    (tmp_path / "cut").mkdir()
+    np.savez(tmp_path / "cut" / "1750_IR_7_DE12.npz", **{k: z[k][:1500] for k in z.files})
+    assert faultgen("compare", tmp_path / "fifth.h5", tmp_path / "cut" / "1750_IR_7_DE12.npz") == 0  # a KeyError before
+    assert capsys.readouterr().out.count("(< 0.19 s)") == 2

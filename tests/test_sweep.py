@@ -816,10 +816,45 @@ def test_a_resume_after_the_background_file_changed_is_refused(tmp_path, monkeyp
 
 
 def test_a_config_without_input_files_hashes_as_before():
-    """``input_files`` is in the hashed config only where a key names a file: other corpora keep their hash."""
+    """``input_files`` is in the hashed config only where a key names a file: other corpora keep their hash,
+    the one the code before it gave (commit 8552f90, computed there)."""
     spec = sweep.with_input_files(sweep.load_spec(ROOT / "configs/smoke.toml"))
     assert spec.input_files == () and "input_files" not in spec.to_json()
-    assert sweep.spec_sha256(spec) == sweep.spec_sha256(sweep.load_spec(ROOT / "configs/smoke.toml"))
+    assert sweep.spec_sha256(spec) == "49818eaa884d6a203a3f434d0201c0eb6042efd3c26563d5c3b561f7411925ac"
+    spec = sweep.with_input_files(sweep.load_spec(ROOT / "configs/cwru_sim2real.toml"))
+    assert sweep.spec_sha256(spec) == "98bb2abfa7e4192dcf9a51ff7e2d6b70da4609cf9e79eccecb7919d1e4ddcc13"
+
+
+def test_a_corpus_from_before_input_files_were_hashed_says_so(tmp_path, monkeypatch, capsys):
+    """A corpus whose config names a background file but records no ``input_files`` (written by the code
+    before they were hashed): the rerun of the same command cannot check the file, and says that, not
+    "a different config"."""
+    monkeypatch.chdir(tmp_path)
+    np.savez("bgA.npz", signal=np.random.default_rng(0).standard_normal(24000), fs_hz=12000.0)
+    cfg = write(tmp_path, BG_SWEEP)
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 0
+    doc = json.loads((tmp_path / "c" / "manifest.json").read_text())
+    doc["config"].pop("input_files")
+    doc["config_sha256"] = "0" * 64  # as the old code hashed it: without the file's contents
+    (tmp_path / "c" / "manifest.json").write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 2
+    assert capsys.readouterr().err == ("faultgen: error: c holds a corpus written before faultgen recorded the "
+                                       "contents of the files a sweep reads, so bgA.npz cannot be checked against "
+                                       "it; use --overwrite to make it again or choose another --out\n")
+
+
+def test_a_missing_background_file_of_a_swept_point_is_skipped_as_before(tmp_path, monkeypatch, capsys):
+    """on_invalid = "skip" with a swept background file that does not exist: the point is skipped and
+    listed, as --dry-run says (hashing the input files refused the whole sweep)."""
+    monkeypatch.chdir(tmp_path)
+    np.savez("bgA.npz", signal=np.random.default_rng(0).standard_normal(24000), fs_hz=12000.0)
+    cfg = write(tmp_path, 'name = "ax"\non_invalid = "skip"\n[static]\nsignal.duration_s = 0.05\n'
+                          'model.settle_s = 0.01\n[sweep]\nsignal.background_file = ["bgA.npz", "missing.npz"]\n')
+    assert faultgen("sweep", cfg, "--out", "c", "--quiet") == 0
+    doc = manifest.read_manifest(tmp_path / "c")
+    assert doc["complete"] and doc["records"] == 1 and [e["point"] for e in doc["skipped"]] == [1]
+    assert doc["config"]["input_files"] == {"bgA.npz": sha256_of(tmp_path / "bgA.npz"), "missing.npz": None}
 
 
 # --- the Dask scheduler ----------------------------------------------------------------------------
@@ -829,6 +864,9 @@ def test_a_config_without_input_files_hashes_as_before():
     ("tcp://localhost:http", "expected tcp://HOST:PORT, e.g. tcp://localhost:8786 (the port is not a number)"),
     ("http://localhost:8786", "unknown address scheme 'http' (distributed knows inproc, tcp, tls, ucx, ws, wss; "
                               "e.g. tcp://localhost:8786)"),
+    # schemes distributed knows that a separate process cannot use (or that need ucx-py): tracebacks before
+    ("inproc://abc", "a sweep reaches its scheduler over tcp, tls, ws, wss (e.g. tcp://localhost:8786)"),
+    ("ucx://localhost:1", "a sweep reaches its scheduler over tcp, tls, ws, wss (e.g. tcp://localhost:8786)"),
 ])
 def test_a_malformed_scheduler_address_is_one_line_with_exit_2(address, why, tiny_cfg, tmp_path, capsys):
     """It was a 46-55-line ValueError traceback from distributed.Client, exit 1, and a manifest of 0 shards

@@ -255,8 +255,9 @@ def check_scheduler(address: str) -> None:
     except ValueError:
         raise ConfigError(f"--scheduler {address}: unknown address scheme {scheme!r} (distributed knows "
                           f"{', '.join(sorted(backends))}; {example})") from None
-    if scheme not in HOST_PORT_SCHEMES:
-        return
+    if scheme not in HOST_PORT_SCHEMES:  # inproc: inside one process only; ucx: needs ucx-py (a TypeError)
+        raise ConfigError(f"--scheduler {address}: a sweep reaches its scheduler over "
+                          f"{', '.join(HOST_PORT_SCHEMES)} ({example})")
     try:
         _host, port = get_address_host_port(address)
         why = None if 0 < port < 65536 else f"port {port} is not in 1-65535"
@@ -276,7 +277,7 @@ def dask_client(jobs: int, scheduler: str | None):
     if scheduler:
         try:
             client = distributed.Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # what check_scheduler could not foresee
             raise ConfigError(f"--scheduler {scheduler}: cannot connect ({_task.failure_reason(exc)})") from None
         with client:
             yield client

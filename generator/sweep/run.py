@@ -166,17 +166,26 @@ def _dir_lock(path: Path):
 
 def _changed_input(old_config: Any, config: dict) -> str | None:
     """Where the corpus's config and this one differ only in an input file's contents (the same path,
-    other bytes: ``input_files``), the phrase naming the first such file; else None."""
+    other bytes: ``input_files``; or a corpus of a version that did not record them), what the refusal says
+    after the folder's name; else None."""
     if not isinstance(old_config, dict):
         return None
     config = json.loads(canonical_json(config))  # as the manifest holds it (lists, not tuples)
     was, now = old_config.get("input_files") or {}, config.get("input_files") or {}
     rest = {k: v for k, v in config.items() if k != "input_files"}
-    if {k: v for k, v in old_config.items() if k != "input_files"} != rest or set(was) != set(now):
+    if {k: v for k, v in old_config.items() if k != "input_files"} != rest:
+        return None
+    if now and "input_files" not in old_config:  # written before the sweep hashed its input files
+        return (f"holds a corpus written before faultgen recorded the contents of the files a sweep reads, so "
+                f"{', '.join(sorted(now))} cannot be checked against it; use --overwrite to make it again or "
+                "choose another --out")
+    if set(was) != set(now):
         return None
     path = next((p for p in sorted(now) if was[p] != now[p]), None)
-    return None if path is None else (f"{path} has changed since (sha256 {str(was[path])[:12]}... then, "
-                                      f"{now[path][:12]}... now)")
+    return None if path is None else (f"holds a corpus made from other input data: {path} has changed since "
+                                      f"(sha256 {str(was[path])[:12]}... then, {str(now[path])[:12]}... now); "
+                                      "restore the file, or use --overwrite to replace the corpus or choose "
+                                      "another --out")
 
 
 def _check_dir(out: Path, sha: str, overwrite: bool, config: dict | None = None) -> dict | None:
@@ -188,8 +197,7 @@ def _check_dir(out: Path, sha: str, overwrite: bool, config: dict | None = None)
             return old
         changed = _changed_input(old.get("config"), config or {})
         if changed:
-            raise ConfigError(f"{out} holds a corpus made from other input data: {changed}; restore the file, or "
-                              "use --overwrite to replace the corpus or choose another --out")
+            raise ConfigError(f"{out} {changed}")
         why = (f"faultgen {old.get('generator_version')} wrote it" if old.get("config_sha256") == sha
                else f"its config_sha256 is {str(old.get('config_sha256'))[:12]}..., this config's {sha[:12]}...")
         raise ConfigError(f"{out} holds a corpus of a different config ({why}); use --overwrite to replace it "

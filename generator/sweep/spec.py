@@ -522,20 +522,17 @@ def with_input_files(spec: SweepSpec) -> SweepSpec:
     """The spec with the SHA-256 of every input file it names (:meth:`SweepSpec.file_paths`) in its
     ``input_files``: the file's contents become part of the config, so that a corpus is never resumed with
     records made from other data than its first shards were (rewritten file, same path: another
-    config_sha256, refused as such).  Read here, in the driver, once per run; a missing or unreadable file
-    is one ConfigError naming the key and the file."""
+    config_sha256, refused as such).  Read here, in the driver, once per run.  A missing or unreadable file
+    hashes as None: the plan's checks name it, or skip its points under ``on_invalid = "skip"`` (as
+    ``--dry-run`` does); should it appear later, the config has changed."""
     from ..io.hashing import file_sha256
-    from ..sensor import where_relative
 
-    where = f"{spec.source}: " if spec.source else ""
     hashes = []
-    for path, key in spec.file_paths().items():
+    for path in spec.file_paths():
         try:
             hashes.append((path, file_sha256(path)))
-        except FileNotFoundError:
-            raise ConfigError(f"{where}{key}: no such file {path}{where_relative(path)}") from None
-        except OSError as exc:
-            raise ConfigError(f"{where}{key}: cannot read {path} ({exc.strerror or exc})") from None
+        except OSError:
+            hashes.append((path, None))
     return dataclasses.replace(spec, input_files=tuple(hashes))
 
 
