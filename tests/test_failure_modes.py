@@ -567,6 +567,38 @@ def test_published_together_publishes_every_file_or_none(tmp_path):
     with atomic_path(tmp_path / "c.txt") as tmp:
         tmp.write_text("c")
     assert (tmp_path / "c.txt").read_text() == "c"
+    # a block inside another hands its files to the outer one: the outer block's error removes them too
+    with pytest.raises(RuntimeError):
+        with published_together():
+            with published_together():
+                with atomic_path(tmp_path / "inner.json") as tmp:
+                    tmp.write_text("inner")
+            raise RuntimeError("the outer block fails after the inner one ended")
+    assert not (tmp_path / "inner.json").exists() and not list(tmp_path.glob(".tmp-*"))
+
+
+def test_published_together_removes_what_a_failed_rename_left(tmp_path, monkeypatch):
+    """A rename that fails (or a signal) part way through publishing leaves no temporary file behind."""
+    import os as _os
+
+    from generator.io import atomic
+    from generator.io.atomic import atomic_path, published_together
+
+    real_replace, calls = _os.replace, []
+
+    def failing_second(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise OSError(errno.EIO, "Input/output error", str(dst))
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", failing_second)
+    with pytest.raises(OSError):
+        with published_together():
+            for name in ("one.json", "two.json"):
+                with atomic_path(tmp_path / name) as tmp:
+                    tmp.write_text(name)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.json"]  # published before the failure; no .tmp-
 
 
 def test_a_full_disk_writing_one_file_is_one_line_naming_it(small_filesystem, cwru_dir, capsys):

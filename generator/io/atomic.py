@@ -81,14 +81,29 @@ def published_together() -> Iterator[None]:
     try:
         yield
     except BaseException:
-        for tmp, _ in batch:
-            tmp.unlink(missing_ok=True)
-            _LIVE.discard(tmp)
+        _discard(batch)
         raise
     finally:
         _BATCHES.remove(batch)
-    for tmp, path in batch:  # renames within a folder: no space needed, nothing left to fail on a full disk
-        os.replace(tmp, path)
+    if _BATCHES:  # a block inside another: its files wait for the outer block
+        _BATCHES[-1].extend(batch)
+        return
+    masked = _hold_signals()  # Ctrl-C between two renames would publish half of them
+    try:
+        for i, (tmp, path) in enumerate(batch):  # renames within a folder: no space needed on a full disk
+            try:
+                os.replace(tmp, path)
+            except BaseException:
+                _discard(batch[i:])
+                raise
+            _LIVE.discard(tmp)
+    finally:
+        _release_signals(masked)
+
+
+def _discard(batch: list[tuple[Path, Path]]) -> None:
+    for tmp, _ in batch:
+        tmp.unlink(missing_ok=True)
         _LIVE.discard(tmp)
 
 
