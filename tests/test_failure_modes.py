@@ -522,6 +522,19 @@ def test_an_output_that_would_replace_an_input_or_another_output_is_refused(case
     assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
 
 
+
+def test_simulate_refuses_to_write_over_its_background_file(tmp_path, capsys):
+    """`simulate --out R.h5 --set signal.background_file=R.h5` read the record it then replaced."""
+    rec = tmp_path / "r.h5"
+    assert run_cli(capsys, "simulate", ROOT / "configs/cwru_ball.toml", "--out", rec, *SHORT)[0] == 0
+    before = rec.read_bytes()
+    code, err = run_cli(capsys, "simulate", ROOT / "configs/cwru_ball.toml", "--out", rec, *SHORT,
+                        "--set", f'signal.background_file="{rec}"')
+    assert code == 2 and err == (f"faultgen: error: --out {rec}: is signal.background_file, which this command "
+                                 "reads; write it to another file\n"), err
+    assert rec.read_bytes() == before
+
+
 def test_a_command_s_outputs_appear_together_or_not_at_all(tmp_path, monkeypatch, capsys):
     """simulate --out R.h5 --plot P.png whose plot meets a full disk after the record was written: one line
     naming the plot, exit 1, and neither file published (the record waited for its plot) nor a temporary

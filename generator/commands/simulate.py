@@ -16,12 +16,20 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+
     from .. import config
+    from ..errors import ConfigError
     from ..io.atomic import published_together
     from ..io.records import save_simulated
     from ..simulate import column_units, simulate
 
     cfg = config.load(args.config, args.overrides)
+    background = cfg.get("signal.background_file")
+    for flag, value in (("--out", args.out), ("--plot", args.plot)):
+        if background and value and os.path.realpath(value) == os.path.realpath(background):
+            raise ConfigError(f"{flag} {value}: is signal.background_file, which this command reads; write it to "
+                              "another file")
     record = simulate(cfg)
     from ..params import parse_fault_type
 
