@@ -78,14 +78,23 @@ def test_set_records_or_repeats_that_no_case_uses_is_refused_and_a_partial_one_n
 
     every = {"records": 5, "sweep": {"cases": [{"fault": {"type": "none"}, "records": 3},
                                                 {"fault": {"type": "ball"}, "records": 4}]}}
-    with pytest.raises(ConfigError, match=r"^--set records=1: every \[\[sweep.cases\]\] sets its own records, so the "
-                                          r"top-level records is used by none"):
+    with pytest.raises(ConfigError, match=r"^--set records=1: no \[\[sweep.cases\]\] uses the top-level records "
+                                          r"\(each sets its own or draws nothing\)"):
         apply_overrides(every, ["records=1"])
     some = {"repeats": 2, "sweep": {"cases": [{"fault": {"type": "none"}, "repeats": 4}, {"fault": {"type": "ball"}}]}}
     with pytest.warns(UserWarning, match=r"^--set repeats=1: case 1 of \[\[sweep.cases\]\] keeps its own repeats$"):
         assert apply_overrides(some, ["repeats=1"])["repeats"] == 1
-    with pytest.raises(ConfigError, match=r"cwru_sim2real.toml: --set records=2: every \[\[sweep.cases\]\]"):
+    with pytest.raises(ConfigError, match=r"cwru_sim2real.toml: --set records=2: no \[\[sweep.cases\]\] uses"):
         load_spec(ROOT / "configs/cwru_sim2real.toml", ["records=2"])
+    # one case draws and sets its own records, the other draws nothing: records=50 reached no case
+    mixed = {"sweep": {"cases": [{"signal": {"snr_db": {"uniform": [0, 30]}}, "records": 3},
+                                 {"fault": {"type": "ball"}}]}}
+    with pytest.raises(ConfigError, match=r"^--set records=50: no \[\[sweep.cases\]\] uses the top-level records"):
+        apply_overrides(mixed, ["records=50"])
+    shared = {"sweep": {"signal": {"snr_db": {"uniform": [0, 30]}},  # [sweep]'s draw: every case uses records
+                        "cases": [{"records": 3}, {"fault": {"type": "ball"}}]}}
+    with pytest.warns(UserWarning, match=r"case 1 of \[\[sweep.cases\]\] keeps its own records"):
+        assert apply_overrides(shared, ["records=50"])["records"] == 50
 
 
 def test_a_config_with_a_byte_order_mark_reads_as_without(tmp_path):

@@ -484,6 +484,12 @@ def _case_counts_kept(sweep_doc: Any, key: str, text: str) -> None:
     if not isinstance(cases, list) or not cases:
         return
     own = [i for i, c in enumerate(cases, 1) if isinstance(c, Mapping) and key in c]
+    if key == "records":  # records counts random draws: a case without any (its own or [sweep]'s) has no use for it
+        shared = _has_draws({k: v for k, v in sweep_doc.items() if k != "cases"})
+        users = [i for i, c in enumerate(cases, 1) if i not in own and (shared or _has_draws(c))]
+        if not users:
+            raise ConfigError(f"--set {text}: no [[sweep.cases]] uses the top-level records (each sets its own "
+                              "or draws nothing), so it would change nothing (edit the cases' values)")
     if len(own) == len(cases):
         raise ConfigError(f"--set {text}: every [[sweep.cases]] sets its own {key}, so the top-level {key} is "
                           "used by none (edit the cases' values)")
@@ -493,6 +499,16 @@ def _case_counts_kept(sweep_doc: Any, key: str, text: str) -> None:
         which = f"case {own[0]} of [[sweep.cases]] keeps its" if len(own) == 1 else \
             f"cases {', '.join(map(str, own))} of [[sweep.cases]] keep their"
         warn(f"--set {text}: {which} own {key}")
+
+
+def _has_draws(scope: Any) -> bool:
+    """Whether a raw [sweep] table or case draws a value at random (a ``{uniform = ...}`` and the like), zip
+    groups included."""
+    if isinstance(scope, Mapping):
+        return any(k in DRAW_KINDS for k in scope) or any(_has_draws(v) for v in scope.values())
+    if isinstance(scope, list):
+        return any(_has_draws(v) for v in scope)
+    return False
 
 
 def _swept(sweep_doc: Any, section: str, name: str) -> bool:
