@@ -207,7 +207,11 @@ def test_evaluate_cwru_records_take_ranges_and_name_what_is_not_there(model, cwr
     ev_idx = ["evaluate", "--model", str(model), "--index", str(idx), "--records"]
     assert main(ev_idx + ["169-171", "130"]) == 0  # the index of the same folder: the same two records
     assert "records: 2," in capsys.readouterr().out
-    _one_line_error(capsys, main(ev_idx + ["97-x"]), "--records 97-x: an index's record numbers are whole numbers")
+    assert main(ev_idx + ["130,"]) == 0 and "records: 1," in capsys.readouterr().out  # one parser: a trailing comma
+    assert main(ev_idx + ["all"]) == 0  # and "all", as for --cwru
+    all_rows = capsys.readouterr().out
+    assert main(ev_idx[:-1]) == 0 and capsys.readouterr().out == all_rows
+    _one_line_error(capsys, main(ev_idx + ["97-x"]), "--records 97-x: not a record number or range")
     _one_line_error(capsys, main(ev_idx + ["171-169"]), f"{idx}: no records with those record numbers")
 
 

@@ -49,27 +49,18 @@ class VerificationError(Exception):
 
 def parse_records(specs: Iterable[str] | None) -> list[int]:
     """Record numbers from ``["105", "106-108", "3001,3002"]``; None or ``["all"]`` gives every registry record."""
-    if not specs or list(specs) == ["all"]:
+    from .index import record_ranges
+
+    ranges = record_ranges(specs) if specs else None
+    if ranges is None:
         return list(REGISTRY)
     out: list[int] = []
-    for spec in specs:
-        for part in str(spec).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            try:
-                if "-" in part:
-                    lo, hi = (int(v) for v in part.split("-", 1))
-                    nums = [n for n in REGISTRY if lo <= n <= hi]
-                else:
-                    nums = [int(part)]
-            except ValueError:
-                raise ConfigError(f"--records {part}: not a record number or range") from None
-            for n in nums:
-                if n not in REGISTRY:
-                    raise ConfigError(f"--records {n}: not in the CWRU registry (faultgen cwru list --registry)")
-                if n not in out:
-                    out.append(n)
+    for lo, hi, is_range in ranges:
+        for n in ([n for n in REGISTRY if lo <= n <= hi] if is_range else [lo]):
+            if n not in REGISTRY:
+                raise ConfigError(f"--records {n}: not in the CWRU registry (faultgen cwru list --registry)")
+            if n not in out:
+                out.append(n)
     if not out:
         raise ConfigError("--records: no records selected")
     return out

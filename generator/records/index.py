@@ -92,26 +92,37 @@ class RecordIndex:
         """The rows whose ``record`` column is one of ``records`` (None: every row): whole numbers, ranges
         of them (``105-108``, both ends included) or either joined by commas, as ``--records`` takes them; a
         ConfigError naming the index when none is left."""
-        if records is None:
+        ranges = None if records is None else record_ranges(records)
+        if ranges is None:
             return self._nonempty(self, None)
-        ranges = []
-        for spec in records:
-            for part in (p.strip() for p in str(spec).split(",")):
-                try:
-                    lo, _, hi = part.partition("-") if part.find("-") > 0 else (part, "", part)
-                    ranges.append((int(lo), int(hi)))
-                except ValueError:
-                    raise ConfigError(f"--records {part}: an index's record numbers are whole numbers or ranges "
-                                      "of them (105-108)") from None
         if self.rows and not any("record" in r.extra for r in self.rows):
             raise ConfigError(f"{self.name}: no 'record' column to select by")
-        rows = [r for r in self.rows if any(lo <= n <= hi for n in _whole(r.extra.get("record")) for lo, hi in ranges)]
+        rows = [r for r in self.rows
+                if any(lo <= n <= hi for n in _whole(r.extra.get("record")) for lo, hi, _ in ranges)]
         return self._nonempty(RecordIndex(rows, self.base, self.name), records)
 
     def _nonempty(self, idx: "RecordIndex", records) -> "RecordIndex":
         if not idx.rows:
             raise ConfigError(f"{self.name}: no records" + (" with those record numbers" if records is not None else ""))
         return idx
+
+
+def record_ranges(specs: Iterable) -> list[tuple[int, int, bool]] | None:
+    """``--records`` values (``["105", "106-108", "3001,3002"]``) as (low, high, a range?) triples, both
+    ends included; ``["all"]`` is None (every record).  The one reader of them, for an index's ``record``
+    column and for the CWRU registry (:func:`generator.records.cwru_download.parse_records`)."""
+    parts = [p.strip() for spec in specs for p in str(spec).split(",") if p.strip()]
+    if parts == ["all"]:
+        return None
+    out = []
+    for part in parts:
+        is_range = part.find("-") > 0  # "-5" is a (negative) number
+        lo, _, hi = part.partition("-") if is_range else (part, "", part)
+        try:
+            out.append((int(lo), int(hi), is_range))
+        except ValueError:
+            raise ConfigError(f"--records {part}: not a record number or range (e.g. 105 or 105-108)") from None
+    return out
 
 
 def _whole(cell) -> list[int]:
