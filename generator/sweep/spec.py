@@ -432,13 +432,13 @@ def parse_spec(doc: Mapping[str, Any], *, default_name: str = "sweep") -> SweepS
 def _check_total(cases: list[Case], with_cases: bool) -> None:
     """Refuse a sweep of more than :data:`MAX_RECORDS` records, from its counts alone (nothing is listed),
     naming the count and the case that holds most of it."""
-    sizes = [math.prod(len(a.values) for a in c.axes) * c.records * c.repeats for c in cases]
+    sizes = [c.n_points * c.repeats for c in cases]
     total = sum(sizes)
     if total <= MAX_RECORDS:
         return
     n = max(range(len(cases)), key=sizes.__getitem__)
     case = cases[n]
-    grid = math.prod(len(a.values) for a in case.axes)
+    grid = case.n_points // case.records
     parts = [f"{grid} grid point{'s' if grid != 1 else ''}"]
     if case.draws:
         parts.append(f"records = {case.records}")
