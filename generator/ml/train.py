@@ -42,6 +42,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -317,8 +318,9 @@ def fit(sampler, config: TrainConfig, arch: dict, class_weights: torch.Tensor | 
                 for x, y in bar:
                     logits = net(x)
                     loss = loss_fn(logits, y)
-                    if not torch.isfinite(loss):
-                        _diverged(config, f"the loss is {loss.item()} at epoch {epoch + 1}"
+                    value = loss.item()
+                    if not math.isfinite(value):
+                        _diverged(config, f"the loss is {value} at epoch {epoch + 1}"
                                   + (f", model {j + 1}" if len(nets) > 1 else ""))
                     opts[j].zero_grad(set_to_none=True)
                     loss.backward()
@@ -326,7 +328,7 @@ def fit(sampler, config: TrainConfig, arch: dict, class_weights: torch.Tensor | 
                     scheds[j].step()
                     n = len(y)
                     total += n
-                    loss_sum += loss.item() * n
+                    loss_sum += value * n
                     correct += int((logits.argmax(1) == y).sum())
                     bar.set_postfix(loss=f"{loss_sum / total:.3f}", acc=f"{correct / total:.3f}")
             entry = {"epoch": epoch + 1, "loss": loss_sum / total, "accuracy": correct / total}
@@ -519,7 +521,7 @@ def bearing_info(ds: WindowDataset) -> dict[str, Any]:
 
     names = sorted({str(b) for b in ds.records.get("bearing", []) if b is not None and str(b) in PRESETS})
     info: dict[str, Any] = {"presets": names,
-                            "geometry": {n: PRESETS[n].to_dict() for n in names if n in PRESETS}}
+                            "geometry": {n: PRESETS[n].to_dict() for n in names}}
     overrides = {}
     for col in ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "outer_diameter_mm", "contact_angle_deg"):
         vals = ds.records.get(col)

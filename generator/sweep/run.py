@@ -21,7 +21,7 @@ from .. import __version__
 from ..errors import ConfigError, DiskFullError
 from ..io import manifest
 from ..io.atomic import is_disk_full, temp_files
-from ..io.hashing import canonical_json, file_sha256
+from ..io.hashing import file_sha256
 from .backends import BACKENDS, DEFAULT_BACKEND, check_scheduler, workers
 from .plan import plan
 from .spec import SweepSpec, spec_json, spec_sha256, with_input_files
@@ -164,13 +164,13 @@ def _dir_lock(path: Path):
         os.close(fd)
 
 
-def _changed_input(old_config: Any, config: dict) -> str | None:
+def _changed_input(old_config: Any, config_json: str) -> str | None:
     """Where the corpus's config and this one differ only in an input file's contents (the same path,
     other bytes: ``input_files``; or a corpus of a version that did not record them), what the refusal says
     after the folder's name; else None."""
     if not isinstance(old_config, dict):
         return None
-    config = json.loads(canonical_json(config))  # as the manifest holds it (lists, not tuples)
+    config = json.loads(config_json)  # as the manifest holds it (lists, not tuples)
     was, now = old_config.get("input_files") or {}, config.get("input_files") or {}
     rest = {k: v for k, v in config.items() if k != "input_files"}
     if {k: v for k, v in old_config.items() if k != "input_files"} != rest:
@@ -188,14 +188,15 @@ def _changed_input(old_config: Any, config: dict) -> str | None:
                                       "another --out")
 
 
-def _check_dir(out: Path, sha: str, overwrite: bool, config: dict | None = None) -> dict | None:
+def _check_dir(out: Path, sha: str, overwrite: bool, config_json: str) -> dict | None:
     """Refuse a folder holding something else (a corpus of another config, an input file's other contents
-    included); returns the manifest to resume from (None: afresh)."""
+    included; ``config_json``: this sweep's, of hash ``sha``); returns the manifest to resume from (None:
+    afresh)."""
     old = manifest.read_manifest(out) if not overwrite else None
     if old is not None:
         if old.get("config_sha256") == sha and old.get("generator_version") == __version__:
             return old
-        changed = _changed_input(old.get("config"), config or {})
+        changed = _changed_input(old.get("config"), config_json)
         if changed:
             raise ConfigError(f"{out} {changed}")
         why = (f"faultgen {old.get('generator_version')} wrote it" if old.get("config_sha256") == sha
@@ -251,12 +252,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, jobs: int = 1, backend: s
     spec = with_input_files(spec)  # an input file's contents are part of the config (a resume cannot mix data)
     cfg_json, sha = spec_json(spec), spec_sha256(spec)
     if out.is_dir():
-        _check_dir(out, sha, overwrite, spec.to_json())  # refuse early, before planning
+        _check_dir(out, sha, overwrite, cfg_json)  # refuse early, before planning
     pl = plan(spec)
     created = [p for p in (out, *out.parents) if not p.exists()]  # removed again if no worker starts
     out.mkdir(parents=True, exist_ok=True)
     with _dir_lock(out):
-        old = _check_dir(out, sha, overwrite, spec.to_json())
+        old = _check_dir(out, sha, overwrite, cfg_json)
         book = manifest.ManifestLedger(out, plan_header(pl, sha), __version__, pl.point_of)
         with warnings.catch_warnings(record=True) as adopted:  # shards to redo: said once the workers run
             warnings.simplefilter("always")

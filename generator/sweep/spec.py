@@ -149,17 +149,17 @@ class SweepSpec:
             out["input_files"] = dict(self.input_files)
         return out
 
-    def file_paths(self) -> dict[str, str]:
+    def file_paths(self) -> list[str]:
         """Every input file the spec names (a :data:`FILE_KEYS` value, static, on an axis or a choice draw),
-        in sorted order -> the key that names it."""
-        found: dict[str, str] = {}
+        each once, in sorted order."""
+        found: set[str] = set()
         for key in FILE_KEYS:
             values = [self.static.get(key)]
             for case in self.cases:
                 values += [v[a.keys.index(key)] for a in case.axes if key in a.keys for v in a.values]
                 values += [v for d in case.draws if d.key == key for v in d.args]
-            found.update((v, key) for v in values if isinstance(v, str) and v)
-        return dict(sorted(found.items()))
+            found.update(v for v in values if isinstance(v, str) and v)
+        return sorted(found)
 
     def with_shard_size(self, shard_size: int | None) -> "SweepSpec":
         if shard_size is None:
