@@ -85,6 +85,135 @@ def ece_floor(result: dict, estimator, draws: int = 2000) -> float:
     return float(np.mean([estimator(p, rng.random(len(p)) < p) for _ in range(draws)]))
 
 
+CHOOSE_SPEED = 1797
+"""The speed whose 16 records every choice below is made on; 1772 and 1750 rpm are only reported."""
+ECE_SPEEDS = {"1797": (1797,), "1772_1750": (1772, 1750), "all": (1797, 1772, 1750)}
+
+
+def probability_variants(w: dict, res: dict) -> list[tuple[str, int, object, object]]:
+    """The record-probability rules measured: ``(key, fitted parameters, x0 for
+    :func:`generator.ml.calibration.fit_log_loss` or None, predict(theta) -> probability of each record's
+    call)``, from the window probabilities ``w`` (:func:`generator.ml.evaluate.window_probabilities`) and the
+    default evaluation ``res`` (its calls, and its records' kinematic-line evidence)."""
+    from generator.ml import calibration as cal
+
+    call = np.array([res["classes"].index(r["predicted"]) for r in res["per_record"]])
+    rows = np.arange(len(call))
+    prob, recs = w["prob"], w["records"]
+
+    def at_call(rule, t=1.0):
+        return np.clip(cal.record_probability_rule(prob, recs, rule, t)[1][rows, call], 1e-6, 1 - 1e-6)
+
+    p1, p2, vs = at_call("mean", 1.0), at_call("mean", 2.0), at_call("vote-share")
+    z = np.array([r["line_evidence"] for r in res["per_record"]])
+    logit = lambda p: np.log(p) - np.log1p(-p)  # noqa: E731
+    sig = lambda x: 1.0 / (1.0 + np.exp(-x))  # noqa: E731
+    return [
+        ("mean_t1", 0, None, lambda th: p1),
+        ("mean_t2", 0, None, lambda th: p2),
+        ("mean_t_fitted", 1, ("bounded", np.log(0.25), np.log(16.0)), lambda th: at_call("mean", np.exp(th[0]))),
+        ("product_t_fitted", 1, ("bounded", np.log(0.05), np.log(50.0)), lambda th: at_call("product", np.exp(th[0]))),
+        ("vote_share_platt_scale", 1, ("bounded", 0.01, 20.0), lambda th: cal.platt(vs, 0.0, th[0])),
+        ("mean_t1_platt_scale", 1, ("bounded", 0.01, 20.0), lambda th: cal.platt(p1, 0.0, th[0])),
+        ("mean_t1_platt", 2, (0.0, 1.0), lambda th: cal.platt(p1, th[0], th[1])),
+        ("mean_t1_beta", 3, (1.0, 1.0, 0.0), lambda th: cal.beta_map(p1, *th)),
+        ("mean_t2_plus_line", 1, ("bounded", -5.0, 5.0), lambda th: sig(logit(p2) + th[0] * z)),
+        ("mean_t1_platt_scale_plus_line", 2, (1.0, 0.0), lambda th: sig(th[0] * logit(p1) + th[1] * z)),
+        ("vote_share_platt_scale_plus_line", 2, (1.0, 0.0), lambda th: sig(th[0] * logit(vs) + th[1] * z)),
+    ]
+
+
+def majority_calls(prob: np.ndarray, records: np.ndarray) -> np.ndarray:
+    """Each record's majority vote over its windows (ties to the larger summed probability, as ``evaluate``)."""
+    out = []
+    for r in np.unique(records):
+        p = prob[records == r]
+        votes = np.bincount(p.argmax(1), minlength=p.shape[1])
+        tied = np.flatnonzero(votes == votes.max())
+        out.append(int(tied[np.argmax(p[:, tied].sum(0))]))
+    return np.array(out)
+
+
+def confidence_variants(w: dict, res: dict, probabilities: dict[str, np.ndarray]) -> list[tuple[str, int, np.ndarray]]:
+    """The abstention orders measured: ``(key, fitted parameters, score of each record)``: ``faultgen evaluate``'s
+    signals, the ensemble members' record-call agreement (ties by entropy) and mutual information, the
+    entropy plus a weighted line evidence (a fixed grid), and each probability rule's probability of the call."""
+    from generator.ml import calibration as cal
+
+    per = res["per_record"]
+    call = np.array([res["classes"].index(r["predicted"]) for r in per])
+    ent = np.array([r["signals"]["entropy"] for r in per])
+    names = {"entropy": "entropy", "vote-share": "vote_share", "margin": "margin",
+             "window-agreement": "window_agreement", "mean-probability": "mean_probability",
+             "line-first": "line_first", "line-prominence": "line_prominence"}
+    out = [(names[c], 0, np.array([r["signals"][c] for r in per]) + (0 if c == "entropy" else 1e-9 * ent))
+           for c in cal.CONFIDENCES]
+    member_calls = np.stack([majority_calls(m, w["records"]) for m in w["member_prob"]])
+    out.append(("member_agreement", 0, cal.member_agreement(member_calls, call) + 1e-3 * ent))
+    out.append(("member_mutual_information", 0, -cal.mutual_information(w["member_prob"], w["records"])[1]))
+    z = np.clip(np.array([r["line_evidence"] for r in per]), -2.0, 2.0) / 2.0
+    for weight in (0.05, 0.1, 0.2, 0.3, 0.5, 1.0):
+        out.append((f"entropy_plus_line_{weight:g}".replace(".", "p"), 1, ent + weight * z))
+    out += [(f"probability_{k}", 0, p + 1e-9 * ent) for k, p in probabilities.items()]
+    return out
+
+
+def measure_variants(w: dict, res: dict) -> dict:
+    """Every variant on the records at :data:`CHOOSE_SPEED` (where the choice is made: the probability rule by
+    the leave-one-record-out log loss of the call's probability against its correctness, ties (1e-4) by the
+    Brier score, then fewer parameters; the confidence by record accuracy at 70 % coverage, then the area
+    under the accuracy-coverage curve, then fewer parameters, then the earlier listed), then on the others
+    and on all, with the choices."""
+    from generator.ml import calibration as cal
+    from generator.ml.evaluate import record_speed
+
+    per = res["per_record"]
+    ok = np.array([bool(r["correct"]) for r in per])
+    speed = np.array([record_speed(r) for r in per])
+    masks = {k: np.isin(speed, v) for k, v in ECE_SPEEDS.items()}
+    tune = np.flatnonzero(masks["1797"])
+    probs, table = {}, {"probability": {}, "confidence": {}}
+    for key, n_par, x0, predict in probability_variants(w, res):
+        if x0 is None:
+            loo = predict(None)[tune]
+            theta = None
+        else:
+            loo = np.empty(len(tune))
+            for j, i in enumerate(tune):
+                fit_on = tune[tune != i]
+                theta = cal.fit_log_loss(lambda th: predict(th)[fit_on], x0, ok[fit_on])
+                loo[j] = predict(theta)[i]
+            theta = cal.fit_log_loss(lambda th: predict(th)[tune], x0, ok[tune])
+        p = predict(theta)
+        probs[key] = p
+        row = {"params": n_par, "theta": None if theta is None else [float(t) for t in theta],
+               "loo_log_loss_1797": cal.log_loss(loo, ok[tune]), "loo_brier_1797": cal.brier(loo, ok[tune])}
+        for k, m in masks.items():
+            row[f"ece_{k}"] = cal.ece_sweep(p[m], ok[m])[0]
+            row[f"ece_equal_width_10_{k}"] = cal.expected_calibration_error(p[m], ok[m])
+            row[f"log_loss_{k}"] = cal.log_loss(p[m], ok[m])
+        rng = np.random.default_rng(0)
+        row["ece_if_calibrated_mean_all"] = float(np.mean([cal.ece_sweep(p, rng.random(len(p)) < p)[0]
+                                                           for _ in range(2000)]))
+        table["probability"][key] = row
+    for key, n_par, score in confidence_variants(w, res, probs):
+        row = {"params": n_par}
+        for k, m in masks.items():
+            curve = cal.risk_coverage(score[m], ok[m])
+            row[f"acc70_{k}"] = cal.accuracy_at_coverage(curve, 0.7)
+            row[f"auc_{k}"] = cal.area_under_curve(curve)
+        table["confidence"][key] = row
+    pk = list(table["probability"])
+    table["chosen_probability"] = min(pk, key=lambda k: (round(table["probability"][k]["loo_log_loss_1797"], 4),
+                                                         round(table["probability"][k]["loo_brier_1797"], 4),
+                                                         table["probability"][k]["params"], pk.index(k)))
+    ck = list(table["confidence"])
+    table["chosen_confidence"] = max(ck, key=lambda k: (round(table["confidence"][k]["acc70_1797"], 6),
+                                                        round(table["confidence"][k]["auc_1797"], 6),
+                                                        -table["confidence"][k]["params"], -ck.index(k)))
+    return table
+
+
 def commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
@@ -101,13 +230,16 @@ def main(argv=None) -> int:
     p.add_argument("--work", type=Path, default=None, help="folder for indexes and model files (default: temporary)")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     p.add_argument("--quick", action="store_true", help="ten records, one self-training round: the plumbing only")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="write the variants' table (every record-probability rule and confidence, by speed) as JSON")
     args = p.parse_args(argv)
 
     import torch
 
     from generator.ml.adapt import AdaptConfig, adapt, target_index
     from generator.ml.calibration import ece_sweep, expected_calibration_error
-    from generator.ml.evaluate import evaluate_index
+    from generator.ml.evaluate import record_speed
+    from generator.ml.evaluate import evaluate_index, window_probabilities
 
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -155,6 +287,7 @@ def main(argv=None) -> int:
     idx_all = write(rows, work / "all.csv")
     res = evaluate(args.model, idx_all, signatures=True)
     raw = evaluate(args.model, idx_all, temperature=1.0)
+    old = evaluate(args.model, idx_all, temperature=2.0)
     rest = {s for s in (1772, 1750)}
     ece_rest, ece_rest_w, cov_rest = subset(res, rest)
     cal = res["calibration"]
@@ -164,12 +297,14 @@ def main(argv=None) -> int:
     print(f"ece_bins={cal['ece_records_bins']}")
     print(f"ece_1772_1750={ece_rest:.4f}" if ece_rest is not None else "ece_1772_1750=nan")
     print(f"ece_uncalibrated={raw['calibration']['ece_records']:.4f}")
+    print(f"ece_temperature_2={old['calibration']['ece_records']:.4f}")
     print(f"ece_windows={cal['ece_windows']:.4f}")
     print(f"ece_if_calibrated_mean={ece_floor(res, lambda p, ok: ece_sweep(p, ok)[0]):.4f}")
     print(f"ece_equal_width_10={cal['ece_records_equal_width']:.4f}")
     print(f"ece_equal_width_10_1772_1750={ece_rest_w:.4f}" if ece_rest_w is not None else
           "ece_equal_width_10_1772_1750=nan")
     print(f"ece_equal_width_10_uncalibrated={raw['calibration']['ece_records_equal_width']:.4f}")
+    print(f"ece_equal_width_10_temperature_2={old['calibration']['ece_records_equal_width']:.4f}")
     print(f"ece_equal_width_10_if_calibrated_mean={ece_floor(res, expected_calibration_error):.4f}")
     at = res["risk_coverage"]["record_accuracy_at_coverage"]
     for c, v in at.items():
@@ -181,7 +316,32 @@ def main(argv=None) -> int:
     print(f"coverage_line_visible={len(seen) / len(res['per_record']):.4f}")
     print(f"record_accuracy_line_visible={np.mean([r['correct'] for r in seen]):.4f}" if seen else
           "record_accuracy_line_visible=nan")
+
+    if any(record_speed(r) == CHOOSE_SPEED for r in res["per_record"]):
+        table = measure_variants(window_probabilities(args.model, idx_all), res)
+        for key, row in table["probability"].items():
+            for name, v in row.items():
+                if name not in ("theta",):
+                    print(f"probability_{key}_{name}={num(v)}")
+            if row["theta"] is not None:
+                print(f"probability_{key}_theta={','.join(f'{t:.4g}' for t in row['theta'])}")
+        for key, row in table["confidence"].items():
+            for name, v in row.items():
+                print(f"confidence_{key}_{name}={num(v)}")
+        print(f"chosen_probability={table['chosen_probability']}")
+        print(f"chosen_confidence={table['chosen_confidence']}")
+        default = ("mean_t1" if cal["record_probability"] == "mean" and cal["temperature"] == 1 else "other",
+                   res["risk_coverage"]["confidence"].replace("-", "_"))
+        print(f"default_is_chosen={int(default == (table['chosen_probability'], table['chosen_confidence']))}")
+        if args.json:
+            from generator.io.atomic import write_json
+
+            write_json(table, args.json)
     return 0
+
+
+def num(v) -> str:
+    return "nan" if v is None else (str(v) if isinstance(v, (int, np.integer)) else f"{v:.4f}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """``faultgen evaluate --model MODEL.pt (--index INDEX.csv | --cwru DIR) [--records N ...] [--by-speed] [--json FILE]
-[--plot FILE.png] [--per-record] [--signatures] [--abstain-below C] [--temperature T]``."""
+[--plot FILE.png] [--per-record] [--signatures] [--abstain-below C] [--temperature T] [--confidence SIGNAL]
+[--record-probability RULE]``."""
 
 from __future__ import annotations
 
@@ -23,11 +24,18 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="beside each call, whether its class's kinematic line is visible (`faultgen signatures`; "
                         "implies --per-record)")
     p.add_argument("--abstain-below", type=float, default=None, metavar="C",
-                   help="leave records whose confidence (1 - normalised entropy of the record's mean probability, "
-                        "0..1) is below C uncalled; the risk-coverage curve shows what each C gives")
+                   help="leave records whose confidence (--confidence, 0..1) is below C uncalled; the "
+                        "risk-coverage curve shows what each C gives")
     p.add_argument("--temperature", type=float, default=None, metavar="T",
-                   help="temperature of the reported probabilities (default: the model file's, else 2, chosen on "
-                        "CWRU's 1797 rpm records; no label of yours is read)")
+                   help="temperature of the reported probabilities (default: the model file's, else 1, chosen on "
+                        "CWRU's 1797 rpm records; no label of yours is read; 2 was the earlier default)")
+    p.add_argument("--confidence", default=None, metavar="SIGNAL",
+                   help="what orders the records for abstention: entropy (default: 1 - normalised entropy of the "
+                        "record's mean probability), vote-share, margin, window-agreement, mean-probability, "
+                        "line-first or line-prominence (these two read the kinematic lines, as --signatures)")
+    p.add_argument("--record-probability", default=None, metavar="RULE",
+                   help="a record's probability from its windows': mean (default), product (tempered, normalised "
+                        "geometric mean) or vote-share (Laplace-smoothed)")
 
 
 def add_record_arguments(p: argparse.ArgumentParser) -> None:
@@ -75,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from ..io.atomic import published_together, write_json
     from ..ml.evaluate import evaluate_cwru, evaluate_index, format_by_speed, format_evaluation, format_records
 
-    extra = {"temperature": args.temperature, "abstain_below": args.abstain_below, "signatures": args.signatures}
+    extra = {"temperature": args.temperature, "abstain_below": args.abstain_below, "signatures": args.signatures,
+             "confidence": args.confidence, "record_probability": args.record_probability}
 
     if args.index:
         from ..errors import warn

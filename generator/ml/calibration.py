@@ -1,16 +1,24 @@
 """Probabilities a user can read, how well they match accuracy, and abstention.
 
 * **Record probability** (:func:`record_probabilities`): the record's mean over its windows of the
-  model's class probabilities after temperature scaling (Guo, Pleiss, Sun & Weinberger, "On calibration of
-  modern neural networks", ICML 2017): each window's log-probabilities are divided by ``T`` and
-  renormalised.  ``T`` = :data:`DEFAULT_TEMPERATURE` was chosen once on the 16 CWRU drive-end records at
-  1797 rpm (record-level negative log-likelihood over a fixed grid; docs/predictions.md) and is a fixed
-  default: calibrating a user's records reads none of their labels.  A model file may carry its own
-  (``calibration.temperature``); ``faultgen evaluate --temperature`` overrides both.
-* **Confidence** (:func:`record_confidence`): ``1 - H(p) / ln K`` of the record's mean probability at
-  ``T = 1`` (the normalised entropy's complement), the signal that ranked the records best on the same
-  1797 rpm records among vote share, mean top probability, ensemble agreement and kinematic-line
-  agreement (docs/predictions.md).  It orders records for abstention and the risk-coverage curve.
+  model's class probabilities (``record_probability = "mean"``, the default), optionally after temperature
+  scaling (Guo, Pleiss, Sun & Weinberger, "On calibration of modern neural networks", ICML 2017): each
+  window's log-probabilities divided by ``T`` and renormalised.  The default ``T`` =
+  :data:`DEFAULT_TEMPERATURE` = 1 (no scaling) was chosen on the 16 CWRU drive-end records at 1797 rpm among
+  the mean at ``T = 1``, at ``T = 2`` (the earlier default), at a fitted ``T``, the tempered product of the
+  window probabilities (:func:`record_product`), the smoothed vote share (:func:`record_vote_share`), one-,
+  two- and three-parameter Platt and Beta maps (:func:`platt`, :func:`beta_map`) and maps that add the
+  record's kinematic-line evidence (:func:`line_evidence`), by the leave-one-record-out log loss of the
+  call's probability against its correctness (docs/predictions.md).  It is a fixed default: a user's
+  records' labels are never read.  A model file may carry its own (``calibration.temperature``);
+  ``faultgen evaluate --temperature`` overrides both, ``--record-probability`` picks the rule.
+* **Confidence** (:func:`confidence_signals`): ``1 - H(p) / ln K`` of the record's mean probability at
+  ``T = 1`` (``"entropy"``, the default), the signal that ranked the records best on the same 1797 rpm
+  records (by record accuracy at 70 % coverage, then the area under the accuracy-coverage curve) among the
+  majority's vote share, the margin, the windows' agreement, the mean probability of the call, the
+  ensemble members' agreement and mutual information, and the kinematic-line signals (``"line-first"``,
+  ``"line-prominence"``).  It orders records for abstention and the risk-coverage curve
+  (``faultgen evaluate --confidence`` picks another).
 * **Expected calibration error** (:func:`ece_sweep`, the one reported): ``sum_b n_b / n * |acc_b -
   conf_b|`` over bins of the probability given to the call, the bins equal-mass (sorted by probability,
   as equal in count as can be) and as many as possible while the bins' accuracies stay non-decreasing
@@ -22,16 +30,32 @@
 * **Risk-coverage** (:func:`risk_coverage`): selective classification (Geifman & El-Yaniv, "Selective
   classification for deep neural networks", NeurIPS 2017): records sorted by confidence, the accuracy
   of the first ``k`` against the share ``k / n`` called.
+
+The maps fitted on labelled records (:func:`platt`, :func:`beta_map`: Platt 1999; Kull, Silva Filho &
+Flach, "Beyond sigmoids", EJS 2017) are fitted by :func:`fit_log_loss` (scipy's Nelder-Mead on the mean
+log loss); they are how the benchmark measures what a fitted calibration would give, not a default.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
-DEFAULT_TEMPERATURE = 2.0
+DEFAULT_TEMPERATURE = 1.0
 """Temperature of the reported probabilities (chosen on the 1797 rpm CWRU records; see the module docstring)."""
+RECORD_PROBABILITIES = ("mean", "product", "vote-share")
+"""Rules for a record's probability from its windows' (:func:`record_probability_rule`)."""
+DEFAULT_RECORD_PROBABILITY = "mean"
+CONFIDENCES = ("entropy", "vote-share", "margin", "window-agreement", "mean-probability", "line-first",
+               "line-prominence")
+"""Record confidence signals :func:`confidence_signals` computes (the ``line-`` ones need the records'
+kinematic lines)."""
+LINE_CONFIDENCES = ("line-first", "line-prominence")
+DEFAULT_CONFIDENCE = "entropy"
+LINE_THRESHOLD = 4.0
+"""Height over its background at which a kinematic line counts as standing (that of
+:data:`generator.realdata.signatures.THRESHOLD`)."""
 ECE_BINS = 10
 COVERAGES = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 """Coverages the risk-coverage table prints."""
@@ -67,6 +91,186 @@ def record_confidence(mean_prob: np.ndarray) -> np.ndarray:
     k = p.shape[1]
     h = -(p * np.log(p)).sum(1)
     return np.clip(1.0 - h / np.log(k), 0.0, 1.0) if k > 1 else np.ones(len(p))
+
+
+def record_votes(prob: np.ndarray, records: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(record ids in sorted order, window votes [R, K]: how many of each record's windows have each class as
+    their most probable) of window probabilities."""
+    prob = np.asarray(prob)
+    ids, inv = np.unique(np.asarray(records), return_inverse=True)
+    votes = np.zeros((len(ids), prob.shape[1]), dtype=np.int64)
+    np.add.at(votes, (inv, prob.argmax(1)), 1)
+    return ids, votes
+
+
+def record_product(prob: np.ndarray, records: np.ndarray, temperature: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(record ids, tempered product of the window probabilities [R, K]): ``exp(mean_w log p_w / T)``
+    renormalised, the normalised geometric mean at ``T = 1`` (the windows as independent evidence, each
+    counting ``1 / (n T)``, so a record's number of windows does not set its sharpness).  A class with a zero
+    in any window (masked out) gets zero."""
+    prob = np.asarray(prob, dtype=np.float64)
+    ids, inv = np.unique(np.asarray(records), return_inverse=True)
+    logp = np.log(np.clip(prob, 1e-300, 1.0))
+    s = np.zeros((len(ids), prob.shape[1]))
+    np.add.at(s, inv, logp)
+    s /= np.bincount(inv, minlength=len(ids))[:, None] * float(temperature)
+    zero = np.zeros(s.shape, dtype=bool)
+    np.logical_or.at(zero, inv, prob <= 0)
+    s = np.where(zero, -np.inf, s)
+    s -= s.max(1, keepdims=True)
+    q = np.exp(s)
+    return ids, q / q.sum(1, keepdims=True)
+
+
+def record_vote_share(prob: np.ndarray, records: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(record ids, the windows' vote shares with one vote added to every class (Laplace), ``(v_k + 1) /
+    (n + K)`` [R, K])."""
+    ids, votes = record_votes(prob, records)
+    return ids, (votes + 1.0) / (votes.sum(1, keepdims=True) + votes.shape[1])
+
+
+def record_probability_rule(prob: np.ndarray, records: np.ndarray, rule: str = DEFAULT_RECORD_PROBABILITY,
+                            temperature: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(record ids, record probabilities [R, K]) by ``rule`` (:data:`RECORD_PROBABILITIES`): ``mean`` of the
+    tempered window probabilities, tempered ``product``, or Laplace-smoothed ``vote-share`` (no
+    temperature)."""
+    if rule == "mean":
+        return record_probabilities(prob, records, temperature)
+    if rule == "product":
+        return record_product(prob, records, temperature)
+    if rule == "vote-share":
+        return record_vote_share(prob, records)
+    raise ValueError(f"record probability {rule!r}: one of {', '.join(RECORD_PROBABILITIES)}")
+
+
+def call_margin(mean_prob: np.ndarray, call: np.ndarray) -> np.ndarray:
+    """Probability of the call minus the largest other class's, per row of ``mean_prob`` [R, K] (in [-1, 1];
+    negative where the call, a majority vote, is not the most probable class)."""
+    p = np.asarray(mean_prob, dtype=np.float64)
+    call = np.asarray(call, dtype=np.int64)
+    rows = np.arange(len(p))
+    other = p.copy()
+    other[rows, call] = -np.inf
+    return p[rows, call] - other.max(1) if p.shape[1] > 1 else np.ones(len(p))
+
+
+def window_agreement(votes: np.ndarray) -> np.ndarray:
+    """Share of a record's pairs of windows that call the same class, ``sum_k v_k (v_k - 1) / (n (n - 1))``
+    from its votes [R, K] (1 for a record of one window)."""
+    v = np.asarray(votes, dtype=np.float64)
+    n = v.sum(1)
+    return np.where(n > 1, (v * (v - 1)).sum(1) / np.maximum(n * (n - 1), 1), 1.0)
+
+
+def member_agreement(member_calls: np.ndarray, call: np.ndarray) -> np.ndarray:
+    """Share of an ensemble's members [M, R] whose record call is the ensemble's ``call`` [R]."""
+    return (np.asarray(member_calls) == np.asarray(call)[None]).mean(0)
+
+
+def _entropy(p: np.ndarray) -> np.ndarray:
+    p = np.clip(np.asarray(p, dtype=np.float64), 1e-300, 1.0)
+    return -(p * np.log(p)).sum(-1)
+
+
+def mutual_information(member_prob: np.ndarray, records: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(record ids, the record's mean over windows of the members' mutual information ``H(mean_m p_m) -
+    mean_m H(p_m)`` (nats; the ensemble's disagreement, 0 when every member gives the same probabilities))
+    of members' window probabilities [M, N, K]."""
+    member_prob = np.asarray(member_prob, dtype=np.float64)
+    ids, inv = np.unique(np.asarray(records), return_inverse=True)
+    mi = _entropy(member_prob.mean(0)) - _entropy(member_prob).mean(0)
+    return ids, np.bincount(inv, weights=mi, minlength=len(ids)) / np.bincount(inv, minlength=len(ids))
+
+
+def line_evidence(call: Sequence[str], line_snr: Sequence[Mapping[str, float]],
+                  threshold: float = LINE_THRESHOLD) -> np.ndarray:
+    """How far each call's kinematic evidence stands, ``z`` (nats): for a fault call, ``ln(h_call /
+    threshold)`` with ``h_call`` the height of the called class's envelope-spectrum line over its background
+    (positive: the line stands); for a ``normal`` call, ``ln(threshold / max_c h_c)`` (positive: no line
+    stands).  ``line_snr``: each record's heights by class (``faultgen evaluate --signatures``' ``line_snr``;
+    ``normal`` has no line)."""
+    out = []
+    for c, snr in zip(call, line_snr):
+        heights = {k: float(v) for k, v in snr.items() if k != "normal"}
+        if c == "normal":
+            out.append(np.log(threshold / max(max(heights.values()), 1e-12)))
+        else:
+            out.append(np.log(max(heights[c], 1e-12) / threshold))
+    return np.array(out, dtype=np.float64)
+
+
+def confidence_signals(mean_prob: np.ndarray, votes: np.ndarray, call: np.ndarray,
+                       evidence: np.ndarray | None = None, visible: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Every record confidence of :data:`CONFIDENCES` in [0, 1] (higher: surer), from the record's mean
+    probability at ``T = 1`` [R, K], its window votes [R, K] and its call [R]; the ``line-`` ones only with
+    ``evidence`` (:func:`line_evidence`) and ``visible`` (the record's signature is its call):
+
+    * ``entropy``: ``1 - H(p) / ln K``;
+    * ``vote-share``: the share of windows voting for the call;
+    * ``margin``: :func:`call_margin` mapped to [0, 1] as ``(1 + m) / 2``;
+    * ``window-agreement``: :func:`window_agreement`;
+    * ``mean-probability``: the mean probability of the call;
+    * ``line-first``: ``(visible + entropy) / 2``: calls whose line is visible first, each group by entropy;
+    * ``line-prominence``: ``sigmoid(z)`` (``h / (h + threshold)`` for a fault call)."""
+    p = np.asarray(mean_prob, dtype=np.float64)
+    call = np.asarray(call, dtype=np.int64)
+    v = np.asarray(votes, dtype=np.float64)
+    ent = record_confidence(p)
+    out = {"entropy": ent,
+           "vote-share": v[np.arange(len(v)), call] / np.maximum(v.sum(1), 1),
+           "margin": (1.0 + call_margin(p, call)) / 2.0,
+           "window-agreement": window_agreement(v),
+           "mean-probability": p[np.arange(len(p)), call]}
+    if evidence is not None and visible is not None:
+        out.update(line_confidences(ent, visible, evidence))
+    return out
+
+
+def line_confidences(entropy: np.ndarray, visible: np.ndarray, evidence: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``line-first`` and ``line-prominence`` signals of :func:`confidence_signals` from the records'
+    ``entropy`` signal, whether the call's line is ``visible`` and its :func:`line_evidence`."""
+    return {"line-first": (np.asarray(visible, dtype=np.float64) + np.asarray(entropy, dtype=np.float64)) / 2.0,
+            "line-prominence": 1.0 / (1.0 + np.exp(-np.asarray(evidence, dtype=np.float64)))}
+
+
+def platt(p: np.ndarray, a: float, b: float) -> np.ndarray:
+    """``sigmoid(a + b logit p)`` (Platt 1999 on the logit of a probability; ``a = 0``: one-parameter scaling)."""
+    p = np.clip(np.asarray(p, dtype=np.float64), 1e-12, 1 - 1e-12)
+    return 1.0 / (1.0 + np.exp(-(a + b * (np.log(p) - np.log1p(-p)))))
+
+
+def beta_map(p: np.ndarray, a: float, b: float, c: float) -> np.ndarray:
+    """Beta calibration (Kull, Silva Filho & Flach 2017): ``sigmoid(a ln p - b ln(1 - p) + c)``."""
+    p = np.clip(np.asarray(p, dtype=np.float64), 1e-12, 1 - 1e-12)
+    return 1.0 / (1.0 + np.exp(-(a * np.log(p) - b * np.log1p(-p) + c)))
+
+
+def log_loss(p: Sequence[float], correct: Sequence[bool], eps: float = 1e-6) -> float:
+    """Mean binary log loss of the probabilities ``p`` of calls against their correctness."""
+    p = np.clip(np.asarray(p, dtype=np.float64), eps, 1 - eps)
+    ok = np.asarray(correct, dtype=bool)
+    return float(-np.mean(np.where(ok, np.log(p), np.log1p(-p))))
+
+
+def brier(p: Sequence[float], correct: Sequence[bool]) -> float:
+    """Mean squared gap between the probabilities of calls and their correctness (0 or 1)."""
+    return float(np.mean((np.asarray(p, dtype=np.float64) - np.asarray(correct, dtype=np.float64)) ** 2))
+
+
+def fit_log_loss(predict, x0: Sequence[float], correct: Sequence[bool]) -> np.ndarray:
+    """The parameters ``x`` (from ``x0``) that minimise :func:`log_loss` of ``predict(x)`` against ``correct``
+    (scipy's Nelder-Mead; one parameter: a bounded scalar search over ``x0``'s ``(lo, hi)`` when ``x0`` is a
+    pair given as ``("bounded", lo, hi)``)."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    ok = np.asarray(correct, dtype=bool)
+    if len(x0) == 3 and x0[0] == "bounded":
+        r = minimize_scalar(lambda u: log_loss(predict(np.array([u])), ok), bounds=(x0[1], x0[2]),
+                            method="bounded", options={"xatol": 1e-6})
+        return np.array([r.x])
+    r = minimize(lambda u: log_loss(predict(u), ok), np.asarray(x0, dtype=np.float64), method="Nelder-Mead",
+                 options={"xatol": 1e-6, "fatol": 1e-10, "maxiter": 4000})
+    return r.x
 
 
 def reliability(confidence: Sequence[float], correct: Sequence[bool], bins: int = ECE_BINS) -> list[dict]:

@@ -24,9 +24,11 @@ Metrics (``classes`` order; classes without windows are left out of the means):
 * ``confusion``: window counts, rows = true class, columns = predicted class;
 * ``per_record``: one entry per record (record, file, class, predicted, windows, window accuracy,
   votes and the record's metadata), for tables by speed, size or position, and its calibrated
-  ``probabilities`` ({class: p}, the record mean of the tempered window probabilities), ``probability``
-  (that of the call), ``confidence`` (``1 - H / ln K`` of the record's mean probability), ``called``
-  (False where the confidence is below ``abstain_below``) and ``window_probabilities`` (per window, tempered);
+  ``probabilities`` ({class: p}, by the record-probability rule, default the record mean of the window
+  probabilities), ``probability`` (that of the call), ``signals`` (every confidence signal of
+  :func:`generator.ml.calibration.confidence_signals`), ``confidence`` (the chosen signal, default
+  ``1 - H / ln K`` of the record's mean probability), ``called`` (False where the confidence is below
+  ``abstain_below``) and ``window_probabilities`` (per window, tempered);
 * ``calibration``: the temperature and where it came from, the expected calibration error over records
   (probability of the call against its correctness) and over windows by the equal-mass monotone sweep
   (:func:`generator.ml.calibration.ece_sweep`; ``ece_records_bins`` its bins) and by 10 equal-width bins
@@ -67,13 +69,19 @@ def _plain(v):
 
 def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: Sequence[str],
             record_info: dict[int, dict] | None = None, temperature: float | None = None,
-            abstain_below: float | None = None, temperature_from: str = "default") -> dict[str, Any]:
+            abstain_below: float | None = None, temperature_from: str = "default",
+            confidence: str | None = None, record_probability: str | None = None) -> dict[str, Any]:
     """The metrics dict (see the module docstring) from per-window truth, probabilities and records;
     ``temperature`` of the reported probabilities (None: :data:`generator.ml.calibration.DEFAULT_TEMPERATURE`),
-    ``abstain_below``: the confidence under which a record is left uncalled."""
+    ``abstain_below``: the confidence under which a record is left uncalled, ``confidence`` the signal that
+    orders the records (:data:`generator.ml.calibration.CONFIDENCES`; None: the default; a ``line-`` one
+    ranks by entropy until :func:`attach_signatures` re-ranks), ``record_probability`` the rule of the
+    record's probability (:data:`generator.ml.calibration.RECORD_PROBABILITIES`)."""
     from . import calibration as cal
 
     temperature = cal.DEFAULT_TEMPERATURE if temperature is None else float(temperature)
+    confidence = confidence or cal.DEFAULT_CONFIDENCE
+    rule = record_probability or cal.DEFAULT_RECORD_PROBABILITY
     k = len(classes)
     y_true = np.asarray(y_true, dtype=np.int64)
     y_pred = prob.argmax(1) if len(prob) else np.zeros(0, dtype=np.int64)
@@ -87,7 +95,8 @@ def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: 
     rec_true, rec_pred = [], []
     tempered = cal.temper(prob, temperature) if len(prob) else prob
     ids, mean_raw = cal.record_probabilities(prob, records) if len(prob) else (np.zeros(0), np.zeros((0, k)))
-    confidence = dict(zip(ids.tolist(), cal.record_confidence(mean_raw).tolist())) if len(prob) else {}
+    _, rec_prob = cal.record_probability_rule(prob, records, rule, temperature) if len(prob) else (None, None)
+    position = {r: i for i, r in enumerate(ids.tolist())}
     for r in np.unique(records):
         m = records == r
         votes = np.bincount(y_pred[m], minlength=k)
@@ -99,11 +108,12 @@ def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: 
         entry = {"class": classes[truth], "predicted": classes[winner], "correct": winner == truth,
                  "windows": int(m.sum()), "window_accuracy": float((y_pred[m] == truth).mean()),
                  "votes": {c: int(v) for c, v in zip(classes, votes)}}
-        p_rec = tempered[m].mean(0)
-        sure = float(confidence[r.item() if isinstance(r, np.generic) else r])
+        i = position[r.item() if isinstance(r, np.generic) else r]
+        p_rec = rec_prob[i]
+        signals = cal.confidence_signals(mean_raw[i:i + 1], votes[None], np.array([winner]))
         entry.update({"probabilities": {c: float(v) for c, v in zip(classes, p_rec)},
-                      "probability": float(p_rec[winner]), "confidence": sure,
-                      "called": abstain_below is None or sure >= abstain_below,
+                      "probability": float(p_rec[winner]),
+                      "signals": {name: float(v[0]) for name, v in signals.items()},
                       "window_probabilities": np.round(tempered[m], 6).tolist()})
         info = (record_info or {}).get(int(r), {"index": int(r)})
         per_record.append({**{key: _plain(v) for key, v in info.items()}, **entry})
@@ -119,9 +129,7 @@ def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: 
     ok = [bool(r["correct"]) for r in per_record]
     p_call = [r["probability"] for r in per_record]
     win_ok = y_pred == y_true
-    curve = cal.risk_coverage([r["confidence"] for r in per_record], ok)
-    called = [r for r in per_record if r["called"]]
-    calibration = {"temperature": temperature, "temperature_from": temperature_from,
+    calibration = {"temperature": temperature, "temperature_from": temperature_from, "record_probability": rule,
                    "ece_estimator": "equal-mass monotone sweep (Roelofs et al. 2022)",
                    "ece_records": cal.ece_sweep(p_call, ok)[0], "ece_records_bins": cal.ece_sweep(p_call, ok)[1],
                    "ece_windows": cal.ece_sweep(tempered.max(1), win_ok)[0] if len(prob) else None,
@@ -129,11 +137,7 @@ def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: 
                    "ece_windows_equal_width": (cal.expected_calibration_error(tempered.max(1), win_ok) if len(prob)
                                                else None),
                    "reliability_records": cal.reliability(p_call, ok)}
-    selective = {"abstain_below": abstain_below, "coverage": len(called) / len(per_record) if per_record else None,
-                 "record_accuracy_called": (float(np.mean([r["correct"] for r in called])) if called else None),
-                 "record_accuracy_at_coverage": {f"{c:g}": cal.accuracy_at_coverage(curve, c) for c in cal.COVERAGES},
-                 "area_under_curve": cal.area_under_curve(curve), "curve": curve}
-    return {
+    out = {
         "accuracy": float(np.trace(conf) / n) if n else None,
         "macro_accuracy": float(np.mean(recall[present])) if present.any() else None,
         "record_accuracy": float((rec_true == rec_pred).mean()) if len(rec_true) else None,
@@ -142,14 +146,40 @@ def metrics(y_true: np.ndarray, prob: np.ndarray, records: np.ndarray, classes: 
         "confusion": conf.tolist(),
         "per_record": per_record,
         "calibration": calibration,
-        "risk_coverage": selective,
     }
+    rank_records(out, confidence, abstain_below)
+    return out
+
+
+def rank_records(result: dict[str, Any], confidence: str, abstain_below: float | None) -> None:
+    """Set each record's ``confidence`` (its ``signals[confidence]``; a ``line-`` signal the record lacks, before
+    :func:`attach_signatures`: its entropy), ``called`` and the ``risk_coverage`` section of ``result`` from
+    the records' signals."""
+    from . import calibration as cal
+
+    if confidence not in cal.CONFIDENCES:
+        raise ConfigError(f"--confidence {confidence}: one of {', '.join(cal.CONFIDENCES)}")
+    per_record = result["per_record"]
+    for r in per_record:
+        r["confidence"] = float(r["signals"].get(confidence, r["signals"]["entropy"]))
+        r["called"] = abstain_below is None or r["confidence"] >= abstain_below
+    ok = [bool(r["correct"]) for r in per_record]
+    curve = cal.risk_coverage([r["confidence"] for r in per_record], ok)
+    called = [r for r in per_record if r["called"]]
+    signal = confidence if all(confidence in r["signals"] for r in per_record) else cal.DEFAULT_CONFIDENCE
+    result["risk_coverage"] = {
+        "confidence": signal, "abstain_below": abstain_below,
+        "coverage": len(called) / len(per_record) if per_record else None,
+        "record_accuracy_called": (float(np.mean([r["correct"] for r in called])) if called else None),
+        "record_accuracy_at_coverage": {f"{c:g}": cal.accuracy_at_coverage(curve, c) for c in cal.COVERAGES},
+        "area_under_curve": cal.area_under_curve(curve), "curve": curve}
 
 
 def evaluate_dataset(model, ds, batch_size: int = 256, record_fields: Sequence[str] = RECORD_FIELDS,
                      num_workers: int = 0, decision: Mapping[str, Any] | None = None,
                      temperature: float | None = None, abstain_below: float | None = None,
-                     temperature_from: str = "default") -> dict[str, Any]:
+                     temperature_from: str = "default", confidence: str | None = None,
+                     record_probability: str | None = None) -> dict[str, Any]:
     """Metrics of ``model`` on every window of ``ds`` (whose classes must be the model's); ``decision``: a
     model file's label-shift decision (:func:`model_decision`), whose dropped classes are masked out."""
     from .labelshift import keep_mask, mask_probabilities
@@ -161,10 +191,40 @@ def evaluate_dataset(model, ds, batch_size: int = 256, record_fields: Sequence[s
     for r in np.unique(recs):
         info[int(r)] = {f: ds.records[f][r] for f in record_fields if f in ds.records}
     out = metrics(ds.targets(order), prob, recs, ds.classes, info, temperature=temperature,
-                  abstain_below=abstain_below, temperature_from=temperature_from)
+                  abstain_below=abstain_below, temperature_from=temperature_from, confidence=confidence,
+                  record_probability=record_probability)
     if decision:
         out["decision"] = {"classes": list(decision["classes"]), "dropped": list(decision.get("dropped", []))}
     return out
+
+
+def window_probabilities(model_path: str | Path, index, batch_size: int = 256) -> dict[str, Any]:
+    """The window probabilities :func:`evaluate_index` computes, to measure record rules side by side without
+    reading the records again: ``prob`` [N, K] (the label-shift mask applied), ``member_prob`` [M, N, K] (each
+    ensemble member's; a single model: one), ``records`` [N], ``y`` [N] (the windows' true classes) and
+    ``classes``."""
+    from ..realdata.index import RecordIndex, read_index
+    from .dataset import index_dataset
+    from .labelshift import keep_mask, mask_probabilities
+    from .model import Ensemble
+    from .modelfile import load_checkpoint
+    from .train import predict
+
+    ckpt, model = load_checkpoint(model_path)
+    check_model_input(ckpt, model_path)
+    idx = index if isinstance(index, RecordIndex) else read_index(index)
+    ds = index_dataset(idx, fs_hz=float(ckpt["fs_hz"]), window=ckpt["window"], stride=ckpt["window"],
+                       transform=ckpt["transform"], classes=ckpt["classes"])
+    try:
+        ds.sources[0].load_all()
+        keep = keep_mask(model_decision(ckpt), ds.classes)
+        prob, order, recs = predict(model, ds, batch_size=batch_size)
+        member_prob = np.stack([mask_probabilities(predict(m, ds, batch_size=batch_size)[0], keep)
+                                for m in (model.members if isinstance(model, Ensemble) else [model])])
+        return {"prob": mask_probabilities(prob, keep), "member_prob": member_prob, "records": recs,
+                "y": ds.targets(order), "classes": list(ds.classes)}
+    finally:
+        ds.close()
 
 
 def model_decision(ckpt: Mapping[str, Any]) -> dict | None:
@@ -233,14 +293,23 @@ def input_warnings(ckpt: dict, source) -> list[str]:
 def evaluate_index(model_path: str | Path, index, stride: int | None = None, records: Sequence | None = None,
                    batch_size: int = 256, warn: Callable[[str], None] | None = None,
                    loaded: tuple | None = None, temperature: float | None = None,
-                   abstain_below: float | None = None, signatures: bool = False) -> dict[str, Any]:
+                   abstain_below: float | None = None, signatures: bool = False, confidence: str | None = None,
+                   record_probability: str | None = None) -> dict[str, Any]:
     """Load a model file and evaluate it on the records of ``index`` (a CSV path or a
     :class:`generator.realdata.index.RecordIndex`); ``records`` keeps the rows whose ``record`` column
-    is one of them; ``loaded``: the model file's ``load_checkpoint`` result, when the caller has it."""
+    is one of them; ``loaded``: the model file's ``load_checkpoint`` result, when the caller has it; a
+    ``line-`` ``confidence`` reads the records' signatures (as ``signatures``)."""
+    from . import calibration as cal
     from ..realdata.index import RecordIndex, read_index
     from .dataset import index_dataset
     from .modelfile import load_checkpoint
 
+    confidence = confidence or cal.DEFAULT_CONFIDENCE
+    if confidence not in cal.CONFIDENCES:
+        raise ConfigError(f"--confidence {confidence}: one of {', '.join(cal.CONFIDENCES)}")
+    if (record_probability or cal.DEFAULT_RECORD_PROBABILITY) not in cal.RECORD_PROBABILITIES:
+        raise ConfigError(f"--record-probability {record_probability}: one of {', '.join(cal.RECORD_PROBABILITIES)}")
+    signatures = signatures or confidence in cal.LINE_CONFIDENCES
     ckpt, model = loaded or load_checkpoint(model_path)
     check_model_input(ckpt, model_path)
     warn = warn or user_warning
@@ -259,27 +328,36 @@ def evaluate_index(model_path: str | Path, index, stride: int | None = None, rec
         temp, origin = model_temperature(ckpt, temperature)
         result = evaluate_dataset(model, ds, batch_size=batch_size, record_fields=fields,
                                   decision=model_decision(ckpt), temperature=temp, abstain_below=abstain_below,
-                                  temperature_from=origin)
+                                  temperature_from=origin, confidence=confidence,
+                                  record_probability=record_probability)
     finally:
         ds.close()
     result["by_speed"] = by_speed(result)
     if signatures:
         attach_signatures(result, idx)
+        rank_records(result, confidence, abstain_below)
     return result
 
 
 def attach_signatures(result: dict[str, Any], idx) -> None:
     """Each record's kinematic signature beside its call (:func:`generator.realdata.signatures.record_signatures`,
     read from the signal and the bearing only): ``signature``, ``line_visible`` (the called class's line is
-    the one that stands highest, or no line stands for a ``normal`` call) and ``line_snr`` ({class: height})."""
+    the one that stands highest, or no line stands for a ``normal`` call), ``line_snr`` ({class: height}),
+    ``line_evidence`` (:func:`generator.ml.calibration.line_evidence`) and the ``line-`` confidence signals
+    in ``signals`` (:func:`rank_records` orders by them)."""
     from ..realdata.index import RecordIndex
-    from ..realdata.signatures import record_signatures
+    from ..realdata.signatures import THRESHOLD, record_signatures
+    from .calibration import line_confidences, line_evidence
 
     for entry, row in zip(result["per_record"], idx.rows):
         sig = record_signatures(RecordIndex([row], idx.base, idx.name))[0]
         entry["signature"] = sig["signature"]
         entry["line_visible"] = sig["signature"] == entry["predicted"]
         entry["line_snr"] = sig["snr"]
+        z = float(line_evidence([entry["predicted"]], [sig["snr"]], THRESHOLD)[0])
+        entry["line_evidence"] = z
+        line = line_confidences(np.array([entry["signals"]["entropy"]]), np.array([entry["line_visible"]]), np.array([z]))
+        entry["signals"].update({name: float(v[0]) for name, v in line.items()})
 
 
 def record_speed(r: Mapping[str, Any]) -> int:
@@ -339,7 +417,8 @@ def format_by_speed(table: Mapping[str, Mapping[str, Any]]) -> str:
 def evaluate_cwru(model_path: str | Path, directory: str | Path | None = None, channel: str | None = None,
                   stride: int | None = None, records: Sequence[int | str] | None = None, batch_size: int = 256,
                   warn: Callable[[str], None] | None = None, temperature: float | None = None,
-                  abstain_below: float | None = None, signatures: bool = False) -> dict[str, Any]:
+                  abstain_below: float | None = None, signatures: bool = False, confidence: str | None = None,
+                  record_probability: str | None = None) -> dict[str, Any]:
     """:func:`evaluate_index` on the index of the CWRU records of ``directory`` (default
     :func:`generator.realdata.cwru.default_dir`); ``channel`` None: each record on its own end; ``records``:
     record numbers or ranges (:func:`generator.realdata.cwru.index` names those the registry or the folder
@@ -351,7 +430,8 @@ def evaluate_cwru(model_path: str | Path, directory: str | Path | None = None, c
     warn = warn or user_warning
     idx = cwru.require_index(directory, channel=channel, records=records, warn=warn)
     return evaluate_index(model_path, idx, stride=stride, batch_size=batch_size, warn=warn, loaded=loaded,
-                          temperature=temperature, abstain_below=abstain_below, signatures=signatures)
+                          temperature=temperature, abstain_below=abstain_below, signatures=signatures,
+                          confidence=confidence, record_probability=record_probability)
 
 
 def format_evaluation(result: dict[str, Any], title: str = "", max_wrong: int = 12) -> str:
@@ -382,11 +462,13 @@ def format_evaluation(result: dict[str, Any], title: str = "", max_wrong: int = 
         def num(v):
             return "n/a" if v is None else f"{v:.3f}"
 
-        lines += ["", f"calibrated probabilities (temperature {cal['temperature']:g}, {cal['temperature_from']}): "
+        lines += ["", f"record probabilities ({cal.get('record_probability', 'mean')} of the windows', temperature "
+                      f"{cal['temperature']:g}, {cal['temperature_from']}): "
                       f"ECE over records {num(cal['ece_records'])}, over windows {num(cal['ece_windows'])} "
                       f"(equal-mass bins, monotone sweep; 10 equal-width bins: "
                       f"{num(cal.get('ece_records_equal_width'))}, {num(cal.get('ece_windows_equal_width'))})",
-                  "risk-coverage (records called in order of confidence): " + ", ".join(
+                  f"risk-coverage (records called in order of confidence, {sel.get('confidence', 'entropy')}): "
+                  + ", ".join(
                       f"{100 * float(c):.0f}% called {pct(v).strip()} right"
                       for c, v in sel["record_accuracy_at_coverage"].items())]
         if sel["abstain_below"] is not None:
@@ -417,7 +499,8 @@ def format_records(result: dict[str, Any]) -> str:
     is the visible one."""
     sig = any("signature" in r for r in result["per_record"])
     head = f"{'record':<24} {'class':<11} {'call':<11} {'prob.':>6} {'conf.':>6} {'called':>6}"
-    lines = ["per record (prob. = calibrated probability of the call; conf. = 1 - normalised entropy)",
+    signal = (result.get("risk_coverage") or {}).get("confidence", "entropy")
+    lines = [f"per record (prob. = probability of the call; conf. = its confidence, {signal})",
              head + (f"  {'signature':<11} {'line of the call'}" if sig else "")]
     for r in result["per_record"]:
         name = str(r.get("file", r.get("record", r.get("index"))))
