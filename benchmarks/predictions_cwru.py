@@ -11,10 +11,11 @@ faults at 1797, 1772 and 1750 rpm and the normal baseline; :func:`adapt_cwru.dri
   ``adapt_cwru.py`` (adapt on 1797 rpm, evaluate on 1772 and 1750).  One line per target
   (``target=NAME source=... adapted=... gain=... kept=...`` and the guard's own line), then
   ``adapt_gain_min=`` (the smallest adapted-minus-source macro over the targets; target: >= -0.01).
-* **Calibration** over the records (``faultgen evaluate``'s result, the default temperature): ``ece=``
+* **Calibration** over the records (``faultgen evaluate``'s result, its defaults): ``ece=``
   over the 46 (target <= 0.05) by the reported estimator (equal-mass bins, monotone sweep; ``ece_bins=``
-  the bins it used), ``ece_1772_1750=`` over the 30 records the temperature was not chosen on, the
-  baseline of the same run ``ece_uncalibrated=`` (temperature 1), and ``ece_if_calibrated_mean=``: the
+  the bins it used), ``ece_1772_1750=`` over the 30 records no choice was made on, the baselines of the
+  same run ``ece_uncalibrated=`` (temperature 1) and ``ece_temperature_2=`` (the earlier default), and
+  ``ece_if_calibrated_mean=``: the
   ECE a perfectly calibrated model with the same probabilities would show on as many records (the
   sampling floor of the figure); the same four by Guo et al.'s 10 equal-width bins
   (``ece_equal_width_10...``).
@@ -25,13 +26,25 @@ faults at 1797, 1772 and 1750 rpm and the normal baseline; :func:`adapt_cwru.dri
   signature is its call): ``coverage_line_visible=`` and ``record_accuracy_line_visible=`` (not a tuned
   rule: what a user reading the signature column would see).
 
-Tuning: the temperature, the confidence signal and the guard's thresholds were chosen on the 16 records
-at 1797 rpm only (docs/predictions.md, "What was tuned on what"); everything at 1772 and 1750 rpm is run
-once with them.  The figures need the model file; ``--quick`` (the test's) takes any small model and four
+* **Variants** (:func:`measure_variants`), from the same window probabilities: every record-probability
+  rule (mean of the window probabilities at T = 1, at T = 2, at a fitted T; the tempered product; the
+  smoothed vote share; one-, two- and three-parameter Platt and Beta maps; maps adding the call's
+  kinematic-line evidence ``z``; fitted parameters ``..._theta=``, ln T for the fitted temperatures) with
+  ``probability_KEY_loo_log_loss_1797=`` (the choosing figure), ``..._ece_{1797,1772_1750,all}=``, the
+  same by 10 equal-width bins, the log loss and ``..._ece_if_calibrated_mean_all=``; every confidence
+  signal (``faultgen evaluate``'s, the ensemble members' agreement and mutual information, the entropy
+  plus a weighted line evidence, each rule's probability) with ``confidence_KEY_acc70_{1797,1772_1750,all}=``
+  and ``..._auc_...=``; then ``chosen_probability=``, ``chosen_confidence=`` (made on the 1797 rpm records
+  only, by the criteria of :func:`measure_variants`) and ``default_is_chosen=`` (1: ``faultgen evaluate``'s
+  defaults are the choice).  ``--json FILE`` writes the table.
+
+Tuning: the temperature, the confidence signal, the record-probability rule and the guard's thresholds
+are chosen on the 16 records at 1797 rpm only (docs/predictions.md, "What was tuned on what"); everything
+at 1772 and 1750 rpm is reported, never chosen on.  The figures need the model file; ``--quick`` (the test's) takes any small model and four
 records per speed, for the plumbing, not the figures.
 
     .venv/bin/python benchmarks/predictions_cwru.py --model M.pt [--cwru DIR] [--method cbst] [--work DIR]
-        [--threads N] [--quick]
+        [--threads N] [--quick] [--json FILE]
 """
 
 from __future__ import annotations
