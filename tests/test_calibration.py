@@ -137,8 +137,17 @@ def test_evaluate_prints_and_writes_calibration_abstention_and_signatures(model,
     assert main(["evaluate", "--model", str(model), "--index", str(rig / "index.csv"), "--temperature", "1",
                  "--json", str(js)]) == 0
     assert json.loads(js.read_text())["calibration"]["temperature_from"] == "--temperature"
+    assert main(["evaluate", "--model", str(model), "--index", str(rig / "index.csv"), "--confidence", "line-first",
+                 "--record-probability", "product", "--abstain-below", "0.5", "--json", str(js)]) == 0
+    res = json.loads(js.read_text())
+    assert res["risk_coverage"]["confidence"] == "line-first" and res["calibration"]["record_probability"] == "product"
+    for r in res["per_record"]:  # the line signal read the records' lines (as --signatures)
+        assert r["confidence"] == r["signals"]["line-first"] == (r["line_visible"] + r["signals"]["entropy"]) / 2
+        assert r["called"] == (r["confidence"] >= 0.5) and set(r["signals"]) == set(cal.CONFIDENCES)
     for flag, value, text in [("--abstain-below", "1.5", "--abstain-below 1.5: a confidence between 0 and 1"),
-                              ("--temperature", "0", "--temperature 0: must be positive")]:
+                              ("--temperature", "0", "--temperature 0: must be positive"),
+                              ("--confidence", "loud", "--confidence loud: one of entropy, vote-share, margin"),
+                              ("--record-probability", "median", "--record-probability median: one of mean, product")]:
         capsys.readouterr()
         assert main(["evaluate", "--model", str(model), "--index", str(rig / "index.csv"), flag, value]) == 2
         err = capsys.readouterr().err
@@ -171,7 +180,10 @@ def test_benchmark_quick_prints_its_figures(model, cwru_dir, tmp_path):
     gains = [float(v) for v in __import__("re").findall(r" gain=([-+]\d\.\d{4})", res.stdout)]
     assert len(gains) == 9 and float(values["adapt_gain_min"]) == pytest.approx(min(gains), abs=1e-4)
     assert res.stdout.count("  guard: ") == 9
-    for key in ("ece", "ece_uncalibrated", "ece_if_calibrated_mean", "ece_equal_width_10",
+    assert values["chosen_confidence"] in {k.split("confidence_")[1].rsplit("_acc70_1797", 1)[0]
+                                           for k in values if k.endswith("_acc70_1797")}
+    assert f"probability_{values['chosen_probability']}_loo_log_loss_1797" in values
+    for key in ("ece", "ece_uncalibrated", "ece_temperature_2", "ece_if_calibrated_mean", "ece_equal_width_10",
                 "ece_equal_width_10_if_calibrated_mean", "record_accuracy_at_coverage_0.7",
                 "record_accuracy_at_coverage_0.7_vote_share", "coverage_line_visible"):
         assert 0.0 <= float(values[key]) <= 1.0, key

@@ -106,16 +106,16 @@ def record_votes(prob: np.ndarray, records: np.ndarray) -> tuple[np.ndarray, np.
 def record_product(prob: np.ndarray, records: np.ndarray, temperature: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(record ids, tempered product of the window probabilities [R, K]): ``exp(mean_w log p_w / T)``
     renormalised, the normalised geometric mean at ``T = 1`` (the windows as independent evidence, each
-    counting ``1 / (n T)``, so a record's number of windows does not set its sharpness).  A class with a zero
-    in any window (masked out) gets zero."""
+    counting ``1 / (n T)``, so a record's number of windows does not set its sharpness).  A class zero in
+    every window of a record (masked out) gets zero; a zero in some windows counts as 1e-300."""
     prob = np.asarray(prob, dtype=np.float64)
     ids, inv = np.unique(np.asarray(records), return_inverse=True)
     logp = np.log(np.clip(prob, 1e-300, 1.0))
     s = np.zeros((len(ids), prob.shape[1]))
     np.add.at(s, inv, logp)
     s /= np.bincount(inv, minlength=len(ids))[:, None] * float(temperature)
-    zero = np.zeros(s.shape, dtype=bool)
-    np.logical_or.at(zero, inv, prob <= 0)
+    zero = np.ones(s.shape, dtype=bool)
+    np.logical_and.at(zero, inv, prob <= 0)
     s = np.where(zero, -np.inf, s)
     s -= s.max(1, keepdims=True)
     q = np.exp(s)
