@@ -31,7 +31,9 @@ faults at 1797, 1772 and 1750 rpm and the normal baseline; :func:`adapt_cwru.dri
   smoothed vote share; one-, two- and three-parameter Platt and Beta maps; maps adding the call's
   kinematic-line evidence ``z``; fitted parameters ``..._theta=``, ln T for the fitted temperatures) with
   ``probability_KEY_loo_log_loss_1797=`` (the choosing figure), ``..._ece_{1797,1772_1750,all}=``, the
-  same by 10 equal-width bins, the log loss and ``..._ece_if_calibrated_mean_all=``; every confidence
+  same by 10 equal-width bins, the log loss, ``..._ece_if_calibrated_mean_all=`` and
+  ``..._ece_if_calibrated_share_at_most_0p05_all=`` (the share of the 2000 draws of a perfectly calibrated
+  model with these probabilities whose ECE over the 46 meets the target of 0.05); every confidence
   signal (``faultgen evaluate``'s, the ensemble members' agreement and mutual information, the entropy
   plus a weighted line evidence, each rule's probability) with ``confidence_KEY_acc70_{1797,1772_1750,all}=``
   and ``..._auc_...=``; then ``chosen_probability=``, ``chosen_confidence=`` (made on the 1797 rpm records
@@ -206,8 +208,9 @@ def measure_variants(w: dict, res: dict) -> dict:
             row[f"ece_equal_width_10_{k}"] = cal.expected_calibration_error(p[m], ok[m])
             row[f"log_loss_{k}"] = cal.log_loss(p[m], ok[m])
         rng = np.random.default_rng(0)
-        row["ece_if_calibrated_mean_all"] = float(np.mean([cal.ece_sweep(p, rng.random(len(p)) < p)[0]
-                                                           for _ in range(2000)]))
+        floor = np.array([cal.ece_sweep(p, rng.random(len(p)) < p)[0] for _ in range(2000)])
+        row["ece_if_calibrated_mean_all"] = float(floor.mean())
+        row["ece_if_calibrated_share_at_most_0p05_all"] = float(np.mean(floor <= 0.05))
         table["probability"][key] = row
     for key, n_par, score in confidence_variants(w, res, probs):
         row = {"params": n_par}

@@ -210,7 +210,8 @@ def evaluation_figure(result: dict, title: str = ""):
                                                if ece is not None and width is not None else ""))
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1.08)
-    ax.set_xlabel(f"calibrated probability of the call (T = {cal.get('temperature', 1):g})")
+    ax.set_xlabel(f"probability of the call ({cal.get('record_probability', 'mean')} of the windows, "
+                  f"T = {cal.get('temperature', 1):g})")
     ax.set_ylabel("accuracy")
     ax.legend(fontsize=7, loc="upper left")
     ax = axes[2]
@@ -222,6 +223,7 @@ def evaluation_figure(result: dict, title: str = ""):
     ax.set_ylim(0, 1.05)
     ax.set_xlabel("share of records called (coverage)")
     ax.set_ylabel("accuracy of the records called")
-    ax.set_title("risk-coverage (records in order of confidence)")
+    signal = (result.get("risk_coverage") or {}).get("confidence", "entropy")
+    ax.set_title(f"risk-coverage (records in order of confidence: {signal})")
     fig.tight_layout()
     return fig
