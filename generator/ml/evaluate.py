@@ -29,13 +29,13 @@ Metrics (``classes`` order; classes without windows are left out of the means):
   :func:`generator.ml.calibration.confidence_signals`), ``confidence`` (the chosen signal, default
   ``1 - H / ln K`` of the record's mean probability), ``called`` (False where the confidence is below
   ``abstain_below``) and ``window_probabilities`` (per window, tempered);
-* ``calibration``: the temperature and where it came from, the expected calibration error over records
+* ``calibration``: the temperature and where it came from, the ``record_probability`` rule, the expected calibration error over records
   (probability of the call against its correctness) and over windows by the equal-mass monotone sweep
   (:func:`generator.ml.calibration.ece_sweep`; ``ece_records_bins`` its bins) and by 10 equal-width bins
   (``..._equal_width``), and the records' reliability bins (equal-width);
 * ``risk_coverage``: accuracy of the records called against the share called, in order of confidence
-  (:mod:`generator.ml.calibration`), ``record_accuracy_at_coverage`` at 0.5 ... 1.0, and with
-  ``abstain_below``: ``coverage`` and ``record_accuracy_called``.
+  (``confidence`` names the signal; :mod:`generator.ml.calibration`), ``record_accuracy_at_coverage`` at
+  0.5 ... 1.0, and with ``abstain_below``: ``coverage`` and ``record_accuracy_called``.
 
 A model file adapted by ``faultgen adapt`` carries a decision: the classes its label-shift estimate kept
 (:mod:`generator.ml.labelshift`); the others' probability is set to zero before anything is counted.
