@@ -173,6 +173,13 @@ def confidence_variants(w: dict, res: dict, probabilities: dict[str, np.ndarray]
     return out
 
 
+def fit_on(predict, x0, rows: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """The parameters of a probability rule fitted by log loss on the records ``rows``."""
+    from generator.ml.calibration import fit_log_loss
+
+    return fit_log_loss(lambda th: predict(th)[rows], x0, ok[rows])
+
+
 def measure_variants(w: dict, res: dict) -> dict:
     """Every variant on the records at :data:`CHOOSE_SPEED` (where the choice is made: the probability rule by
     the leave-one-record-out log loss of the call's probability against its correctness, ties (1e-4) by the
@@ -194,11 +201,9 @@ def measure_variants(w: dict, res: dict) -> dict:
             theta = None
         else:
             loo = np.empty(len(tune))
-            for j, i in enumerate(tune):
-                fit_on = tune[tune != i]
-                theta = cal.fit_log_loss(lambda th: predict(th)[fit_on], x0, ok[fit_on])
-                loo[j] = predict(theta)[i]
-            theta = cal.fit_log_loss(lambda th: predict(th)[tune], x0, ok[tune])
+            for j, i in enumerate(tune):  # leave record i out, fit on the others, predict it
+                loo[j] = predict(fit_on(predict, x0, tune[tune != i], ok))[i]
+            theta = fit_on(predict, x0, tune, ok)
         p = predict(theta)
         probs[key] = p
         row = {"params": n_par, "theta": None if theta is None else [float(t) for t in theta],

@@ -71,7 +71,7 @@ def test_record_product_is_the_tempered_geometric_mean():
     np.testing.assert_allclose(cal.record_product(masked, np.array([0, 0]))[1][0], [1 / 3, 2 / 3, 0.0])  # masked
     hard = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])  # a zero in some windows: near zero, not impossible
     np.testing.assert_allclose(cal.record_product(hard, np.array([0, 0, 0]))[1][0], [1.0, 0.0], atol=1e-12)
-    ids, v = cal.record_vote_share(prob, rec)
+    _, v = cal.record_vote_share(prob, rec)
     np.testing.assert_allclose(v, [[0.75, 0.25], [2 / 3, 1 / 3]])  # votes (2, 0) and (1, 0), one added to each
     for rule in cal.RECORD_PROBABILITIES:
         np.testing.assert_allclose(cal.record_probability_rule(prob, rec, rule)[1].sum(1), 1.0)
