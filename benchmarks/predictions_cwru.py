@@ -149,7 +149,8 @@ def majority_calls(prob: np.ndarray, records: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def confidence_variants(w: dict, res: dict, probabilities: dict[str, np.ndarray]) -> list[tuple[str, int, np.ndarray]]:
+def confidence_variants(w: dict, res: dict, probabilities: dict[str, tuple[int, np.ndarray]]
+                        ) -> list[tuple[str, int, np.ndarray]]:
     """The abstention orders measured: ``(key, fitted parameters, score of each record)``: ``faultgen evaluate``'s
     signals, the ensemble members' record-call agreement (ties by entropy) and mutual information, the
     entropy plus a weighted line evidence (a fixed grid), and each probability rule's probability of the call."""
@@ -169,7 +170,7 @@ def confidence_variants(w: dict, res: dict, probabilities: dict[str, np.ndarray]
     z = np.clip(np.array([r["line_evidence"] for r in per]), -2.0, 2.0) / 2.0
     for weight in (0.05, 0.1, 0.2, 0.3, 0.5, 1.0):
         out.append((f"entropy_plus_line_{weight:g}".replace(".", "p"), 1, ent + weight * z))
-    out += [(f"probability_{k}", 0, p + 1e-9 * ent) for k, p in probabilities.items()]
+    out += [(f"probability_{k}", n_par, p + 1e-9 * ent) for k, (n_par, p) in probabilities.items()]
     return out
 
 
@@ -205,7 +206,7 @@ def measure_variants(w: dict, res: dict) -> dict:
                 loo[j] = predict(fit_on(predict, x0, tune[tune != i], ok))[i]
             theta = fit_on(predict, x0, tune, ok)
         p = predict(theta)
-        probs[key] = p
+        probs[key] = (n_par, p)
         row = {"params": n_par, "theta": None if theta is None else [float(t) for t in theta],
                "loo_log_loss_1797": cal.log_loss(loo, ok[tune]), "loo_brier_1797": cal.brier(loo, ok[tune])}
         for k, m in masks.items():
