@@ -28,6 +28,7 @@ from typing import Any, Iterable, Mapping
 
 from .io.hashing import canonical_json
 from .params import BY_KEY, PARAMS, SECTIONS, ConfigError, lookup, parse_fault_type
+from .validation import refuse
 
 
 def flatten(doc: Mapping[str, Any], *, source: str = "config") -> dict[str, Any]:
@@ -98,10 +99,9 @@ def resolve(flat: Mapping[str, Any]) -> dict[str, Any]:
     cfg = {p.key: p.check(flat.get(p.key, p.default)) for p in PARAMS}
     ftype, size = cfg["fault.type"], cfg["fault.size_mm"]
     if ftype == "none" and size != 0:
-        raise ConfigError(f"fault.size_mm = {size:g} mm given for a healthy bearing (fault.type = 'none'); "
-                          "set it to 0")
+        raise refuse("fault.size_mm", size, "0 for a healthy bearing (fault.type = 'none')")
     if ftype != "none" and size <= 0:
-        raise ConfigError(f"fault.size_mm must be > 0 for fault.type = {ftype!r}")
+        raise refuse("fault.size_mm", size, f"> 0 for fault.type = {ftype!r}")
     return cfg
 
 

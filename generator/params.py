@@ -10,13 +10,11 @@ A default of ``None`` means "not set": for bearing keys it means "take the prese
 
 from __future__ import annotations
 
-import difflib
-import math
-from dataclasses import dataclass
 from typing import Any
 
 from .bearing import PRESETS
-from .errors import ConfigError
+from .errors import ConfigError  # noqa: F401  (generator.config imports it from here)
+from .validation import Option, Table, refuse
 
 DEFECT_KINDS = ("outer_race", "inner_race", "ball")
 """Single defects; ``fault.type`` is ``"none"``, one of these, or several joined by ``+``."""
@@ -32,16 +30,21 @@ DIAGNOSIS_CLASSES = CLASSES[:4]
 """The four classes the classifier, the record index and the CWRU evaluation use (``generator.ml.CLASSES``)."""
 
 
+def _fault_type_reason(value: str) -> str | None:
+    parts = tuple(value.split("+"))
+    return None if value == "none" or (all(p in DEFECT_KINDS for p in parts) and len(set(parts)) == len(parts)) \
+        else ""
+
+
+FAULT_TYPE_TEXT = "'none', or distinct ones of " + ", ".join(map(repr, DEFECT_KINDS)) + " joined by '+'"
+"""The valid values of ``fault.type`` in words."""
+
+
 def parse_fault_type(value: str) -> tuple[str, ...]:
     """``"outer_race+ball"`` -> ("outer_race", "ball"); ``"none"`` -> (); ConfigError if invalid."""
-    if value == "none":
-        return ()
-    parts = tuple(value.split("+"))
-    bad = [p for p in parts if p not in DEFECT_KINDS]
-    if bad or len(set(parts)) != len(parts):
-        raise ConfigError(f"fault.type: {value!r} is not 'none', one of {', '.join(map(repr, DEFECT_KINDS))}, "
-                          "or distinct ones joined by '+'")
-    return parts
+    if not isinstance(value, str) or _fault_type_reason(value) is not None:
+        raise refuse("fault.type", value, FAULT_TYPE_TEXT)
+    return () if value == "none" else tuple(value.split("+"))
 
 
 def class_of(fault_type: str) -> str:
@@ -52,75 +55,9 @@ PRESET_NAMES = tuple(PRESETS)
 """The bearing presets (:data:`generator.bearing.PRESETS`), in their order there."""
 
 
-@dataclass(frozen=True)
-class Param:
-    section: str
-    name: str
-    kind: str  # "float", "int", "bool", "str"
-    default: Any
-    unit: str
-    help: str
-    column: str
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False  # True: value must be > low (not >=)
-    choices: tuple[str, ...] | None = None
-    optional: bool = False  # None is a valid value
-    range_note: str | None = None  # the valid values in words, where low/high/choices do not say them all
-
-    @property
-    def key(self) -> str:
-        return f"{self.section}.{self.name}" if self.section else self.name
-
-    def range_text(self) -> str:
-        if self.range_note:
-            return self.range_note
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.kind == "bool":
-            return "true or false"
-        number = (lambda v: f"{int(v):d}") if self.kind == "int" else (lambda v: f"{v:g}")
-        parts = []
-        if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {number(self.low)}")
-        if self.high is not None:
-            parts.append(f"<= {number(self.high)}")
-        return " and ".join(parts) if parts else ("any text" if self.kind == "str" else "any")
-
-    def check(self, value: Any) -> Any:
-        """Return ``value`` coerced to this key's type, or raise ConfigError naming the key."""
-        if value is None:
-            if self.optional:
-                return None
-            raise ConfigError(f"{self.key}: a value is required")
-        if self.kind == "bool":
-            if not isinstance(value, bool):
-                raise ConfigError(f"{self.key}: expected true or false, got {value!r}")
-            return value
-        if self.kind == "str":
-            if not isinstance(value, str):
-                raise ConfigError(f"{self.key}: expected a string, got {value!r}")
-            if self.choices and value not in self.choices:
-                raise ConfigError(f"{self.key}: {value!r} is not {self.range_text()}")
-            if self.key == "fault.type":
-                parse_fault_type(value)
-            return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{self.key}: expected a number, got {value!r}")
-        if self.kind == "int":
-            if isinstance(value, float) and not value.is_integer():
-                raise ConfigError(f"{self.key}: expected an integer, got {value!r}")
-            value = int(value)
-        else:
-            value = float(value)
-            if not math.isfinite(value):
-                raise ConfigError(f"{self.key}: expected a finite number, got {value!r}")
-        bad_low = self.low is not None and (value <= self.low if self.low_open else value < self.low)
-        bad_high = self.high is not None and value > self.high
-        if bad_low or bad_high:
-            unit = f" {self.unit}" if self.unit else ""
-            raise ConfigError(f"{self.key} = {value!r}{unit} is out of range (must be {self.range_text()})")
-        return value
+Param = Option
+"""A simulator key: an :class:`generator.validation.Option` whose ``section`` and ``name`` make its key and whose
+``column`` names its ``params/`` column."""
 
 
 PREFIXED_SECTIONS = ("rotor", "motor", "structure", "sensor", "acquisition", "background")
@@ -130,7 +67,7 @@ PREFIXED_SECTIONS = ("rotor", "motor", "structure", "sensor", "acquisition", "ba
 def _p(section, name, kind, default, unit, help, column=None, **kw) -> Param:
     if column is None:
         column = f"{section}_{name}" if section in PREFIXED_SECTIONS else name
-    return Param(section, name, kind, default, unit, help, column, **kw)
+    return Option(f"{section}.{name}" if section else name, kind, default, unit, help, column=column, **kw)
 
 
 PARAMS: tuple[Param, ...] = (
@@ -166,7 +103,7 @@ PARAMS: tuple[Param, ...] = (
     # fault
     _p("fault", "type", "str", "none", "", "'none', 'outer_race', 'inner_race', 'ball', or several defects "
        "joined by '+' (e.g. 'outer_race+ball')", column="fault_type",
-       range_note="'none', or distinct ones of " + ", ".join(map(repr, DEFECT_KINDS)) + " joined by '+'"),
+       range_note=FAULT_TYPE_TEXT, valid=_fault_type_reason),
     _p("fault", "size_mm", "float", 0.0, "mm", "defect width L along the race (0 for a healthy bearing)",
        column="defect_size_mm", low=0, high=100),
     _p("fault", "depth_mm", "float", 0.28, "mm", "defect depth: the ball cannot drop deeper than the pit "
@@ -336,7 +273,14 @@ PARAMS: tuple[Param, ...] = (
        "(9.80665 for a record in g)", low=0, high=1e6),
 )
 
-BY_KEY: dict[str, Param] = {p.key: p for p in PARAMS}
+TABLE = Table("simulator", "key", PARAMS, title="Simulator keys", intro=(
+    "Every key a config file, a sweep's `[static]` and `[sweep]` tables, `--set SECTION.KEY=VALUE` and the "
+    "Python API take, with its type, default, unit and valid range.  Each key is stored with every record as "
+    "the `params/` column named here ([record format](../record-format.md)); these keys, and only these, make "
+    "a record's config and its hash."))
+"""The simulator's keys as a table of the one option registry (:mod:`generator.validation`)."""
+
+BY_KEY: dict[str, Param] = TABLE.by_key
 SECTIONS = tuple(dict.fromkeys(p.section for p in PARAMS if p.section))
 
 assert len({p.column for p in PARAMS}) == len(PARAMS), "registry columns must be unique"
@@ -344,12 +288,7 @@ assert len({p.column for p in PARAMS}) == len(PARAMS), "registry columns must be
 
 def lookup(key: str) -> Param:
     """The Param for ``key`` ("section.name"), or ConfigError suggesting the nearest key."""
-    try:
-        return BY_KEY[key]
-    except KeyError:
-        close = difflib.get_close_matches(key, BY_KEY, n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise ConfigError(f"{key}: unknown key{hint}") from None
+    return TABLE.lookup(key)
 
 
 def defaults() -> dict[str, Any]:
@@ -359,8 +298,4 @@ def defaults() -> dict[str, Any]:
 
 def markdown_table() -> str:
     """The registry as a Markdown table (used for the docs)."""
-    rows = ["| key | type | default | unit | range | `params/` column | help |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
-    for p in PARAMS:
-        rows.append(f"| `{p.key}` | {p.kind} | {p.default!r} | {p.unit} | {p.range_text()} | `{p.column}` | {p.help} |")
-    return "\n".join(rows)
+    return TABLE.markdown()

@@ -18,20 +18,21 @@ A recipe is a named preset of the config:
   records held out for validation.
 
 Precedence: the recipe's values, then the ``[train]`` table of ``--config``, then ``--set`` and the
-dedicated flags.  A bad value is a :class:`generator.errors.ConfigError` whose one line names the option
-as the user wrote it (``--epochs 0: must be at least 1``, ``train.toml: train.lr = -1: must be in (0, 3.40282e+38]``).
+dedicated flags.  The declarations make :data:`TABLE`, the training options' table of the one option registry
+(:mod:`generator.validation`): a bad value is a :class:`generator.errors.ConfigError` in its one wording, naming
+the option as the user wrote it (``--epochs 0: must be an integer >= 1``, ``train.toml: train.lr = -1: must be
+a number > 0 and <= 3.40282e+38``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from ..errors import ConfigError
+from ..validation import Option, Table, refuse, written as _written
 from . import CLASSES
 
 RECIPES_HELP = {"sim2real": "random windows, random gain and sign, band envelope order spectra, "
@@ -72,9 +73,9 @@ def opt(default, kind: str, help: str, *, low=None, high=None, low_open: bool = 
     """A config field with its declaration: ``kind`` one of int, float, bool, str, strs (list of str),
     pair (two floats), transform (a chain string or spec list); ``optional``: None allowed;
     ``execution``: changes how, not what, is computed (kept out of the config hash)."""
-    meta = dict(kind=kind, help=help, low=low, high=high, low_open=low_open, high_open=high_open, choices=choices,
-                optional=optional,
-                flag=flag, group=group, execution=execution)
+    spec = dict(kind=kind, help=help, low=low, high=high, low_open=low_open, high_open=high_open, choices=choices,
+                optional=optional, whole_floats=False)
+    meta = dict(spec=spec, kind=kind, help=help, choices=choices, flag=flag, group=group, execution=execution)
     if callable(default):
         return field(default_factory=default, metadata=meta)
     return field(default=default, metadata=meta)
@@ -141,8 +142,7 @@ class TrainConfig:
     @classmethod
     def preset(cls, recipe: str = "sim2real", **values) -> "TrainConfig":
         """The config of ``recipe`` with ``values`` (attribute names) replaced; checked."""
-        if recipe not in RECIPES:
-            raise ConfigError(f"--recipe {recipe}: unknown (use {' or '.join(RECIPES)})")
+        TABLE.by_key["recipe"].check(recipe, "--recipe")
         cfg = dataclasses.replace(cls(), recipe=recipe, **RECIPES[recipe])
         for name, value in values.items():
             cfg.set(key_of(name), value)
@@ -153,12 +153,8 @@ class TrainConfig:
     def set(self, key: str, value: Any, origin: str | None = None) -> None:
         """Set option ``key`` (``epochs``, ``augment.polarity``) after checking ``value``; ``origin`` names the
         option as the user wrote it, for the error message (default ``key = value``)."""
-        f = FIELDS.get(key)
-        if f is None:
-            near = difflib.get_close_matches(key, list(FIELDS), n=1)
-            raise ConfigError(f"{origin or key}: unknown training option" + (f" (did you mean {near[0]}?)" if near
-                                                                              else " (see faultgen train --help)"))
-        setattr(self, f.name, check_value(f, value, origin or f"{key} = {value!r}"))
+        option = TABLE.lookup(key, as_written=origin)
+        setattr(self, FIELDS[key].name, option.check(value, as_written=origin))
 
     def get(self, key: str) -> Any:
         return getattr(self, FIELDS[key].name)
@@ -166,12 +162,13 @@ class TrainConfig:
     def check(self) -> None:
         """Every value against its declaration, then the rules between options."""
         for key, f in FIELDS.items():
-            check_value(f, getattr(self, f.name), f"{key} = {getattr(self, f.name)!r}")
+            TABLE.by_key[key].check(getattr(self, f.name))
         lo, hi = self.augment_gain
         if lo > hi:
-            raise ConfigError(f"augment.gain = {list(self.augment_gain)}: low is above high")
+            raise refuse("augment.gain", list(self.augment_gain), "[low, high] with low <= high")
         if self.augment_kind == "sim2real" and self.windows == "grid":
-            raise ConfigError("augment.kind = 'sim2real' needs windows = 'random' (fresh windows every epoch)")
+            raise refuse("augment.kind", self.augment_kind, "'none' with windows = 'grid' (sim2real draws fresh "
+                         "windows every epoch: windows = 'random')")
 
     def group(self, name: str) -> dict[str, Any]:
         """The options of one group without the prefix: ``group("augment")["polarity"]``."""
@@ -243,78 +240,32 @@ def flag_of(key: str) -> str | None:
     return f.metadata["flag"] or "--" + key.replace("_", "-")
 
 
-def _range_text(m) -> str:
-    lo, hi = m["low"], m["high"]
-    if lo is not None and hi is not None:
-        return f"in {'(' if m['low_open'] else '['}{lo:g}, {hi:g}{')' if m['high_open'] else ']'}"
-    if lo is not None:
-        if m["kind"] == "int":
-            return f"at least {lo}"
-        return f"> {lo:g}" if m["low_open"] else f">= {lo:g}"
-    return f"<= {hi:g}"
+def _transform_reason(value) -> str | None:
+    """None when ``value`` is a transform chain or spec list :mod:`generator.ml.transforms` builds, else why not."""
+    from .transforms import from_spec
+
+    try:
+        from_spec(value)
+    except (ConfigError, ValueError) as exc:
+        return str(exc)
+    return None
+
+
+TABLE = Table("training", "training option", tuple(
+    Option(key, f.metadata["spec"]["kind"], f.default_factory if f.default is dataclasses.MISSING else f.default,
+           **{k: v for k, v in f.metadata["spec"].items() if k != "kind"}, flag=flag_of(key),
+           valid=_transform_reason if f.metadata["kind"] == "transform" else None)
+    for key, f in FIELDS.items()), title="Training options", intro=(
+    "The options of `faultgen train` (the fault classifier): the `[train]` table of `--config TRAIN.toml` "
+    "(`[train.augment]` for the `augment.` ones), `--set KEY=VALUE`, the flag named here, and "
+    "`generator.train(options=...)`.  Defaults are the `sim2real` recipe's; `--recipe plain` changes some."))
+"""The training options as a table of the one option registry (:mod:`generator.validation`)."""
 
 
 def check_value(f: dataclasses.Field, value: Any, origin: str) -> Any:
-    """``value`` checked against the declaration of field ``f`` and normalised; ConfigError naming ``origin``."""
-    m = f.metadata
-    kind = m["kind"]
-    if value is None:
-        if m["optional"]:
-            return None
-        raise ConfigError(f"{origin}: must be set")
-
-    def bad(why: str):
-        raise ConfigError(f"{origin}: {why}")
-
-    def in_range(x):
-        lo, hi = m["low"], m["high"]
-        if not math.isfinite(x):
-            bad("must be a finite number")
-        if ((lo is not None and (x < lo or (m["low_open"] and x == lo)))
-                or (hi is not None and (x > hi or (m["high_open"] and x == hi)))):
-            bad(f"must be {_range_text(m)}")
-        return x
-
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            bad("must be an integer")
-        value = in_range(value)
-    elif kind == "float":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            bad("must be a number")
-        value = in_range(float(value))
-    elif kind == "bool":
-        if not isinstance(value, bool):
-            bad("must be true or false")
-    elif kind == "str":
-        if not isinstance(value, str):
-            bad("must be a string")
-    elif kind == "strs":
-        if isinstance(value, str):
-            value = [value]
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v for v in value) or not value:
-            bad("must be a list of names")
-        value = list(value)
-    elif kind == "pair":
-        if (not isinstance(value, (list, tuple)) or len(value) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            bad("must be two numbers [low, high]")
-        value = tuple(in_range(float(v)) for v in value)
-    elif kind == "transform":
-        from .transforms import from_spec
-
-        if not isinstance(value, (str, list, tuple, dict)):
-            bad("must be a chain name or a list of transform specs")
-        try:
-            from_spec(value)
-        except (ConfigError, ValueError) as exc:
-            bad(str(exc))
-        if isinstance(value, (list, tuple)):
-            value = [dict(v) for v in value]
-    choices = m["choices"]
-    if choices is not None and value not in choices:
-        bad(f"must be {' or '.join(map(repr, choices))}")
-    return value
+    """``value`` checked against the declaration of field ``f`` and normalised; ConfigError naming ``origin``
+    (the option as the user wrote it)."""
+    return TABLE.by_key[key_of(f.name)].check(value, as_written=origin)
 
 
 def read_table(path: str | Path) -> dict[str, Any]:
@@ -358,15 +309,13 @@ def resolve(recipe: str | None = None, config_file: str | Path | None = None, se
     flags = dict(flags or {})
     if recipe is None:
         recipe = table.get("recipe", "sim2real")
-        origin = f"{config_file}: train.recipe = {recipe!r}"
+        TABLE.by_key["recipe"].check(recipe, as_written=f"{config_file}: {_written('train.recipe', recipe)}")
     else:
-        origin = f"--recipe {recipe}"
-    if recipe not in RECIPES:
-        raise ConfigError(f"{origin}: unknown recipe (use {' or '.join(RECIPES)})")
+        TABLE.by_key["recipe"].check(recipe, "--recipe")
     cfg = TrainConfig.preset(recipe)
     for key, value in table.items():
         if key != "recipe":
-            cfg.set(key, value, f"{config_file}: train.{key} = {value!r}")
+            cfg.set(key, value, f"{config_file}: {_written('train.' + key, value)}")
     for text in sets:
         key, value = parse_set(text)
         if key == "recipe":
