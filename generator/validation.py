@@ -83,7 +83,12 @@ def unknown(name: str, noun: str, known: Iterable[str], *, as_written: str | Non
     """``NAME: unknown NOUN (did you mean 'X'?)``; without a close match the hint lists a short set of
     known names, else points at ``faultgen keys``."""
     known = list(known)
-    close = difflib.get_close_matches(name, known, n=1)
+    prefix = name.split(".", 1)[0] + "." if "." in name else ""  # a table's own prefix is no likeness
+    if prefix and known and all(k.startswith(prefix) for k in known):
+        close = [prefix + c for c in difflib.get_close_matches(name[len(prefix):], [k[len(prefix):] for k in known],
+                                                                 n=1)]
+    else:
+        close = difflib.get_close_matches(name, known, n=1)
     if close:
         hint = f"did you mean '{close[0]}'?"
     elif len(known) <= 8:

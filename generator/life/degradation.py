@@ -45,9 +45,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import ConfigError
+from ..validation import Option, Table, refuse
 
 
 def _p(default, unit: str, lo: float, hi: float, source: str, help: str):
+    """A field of :class:`Degradation`: a number in [lo, hi] (its declaration: :data:`TABLE`)."""
     return field(default=default, metadata={"unit": unit, "range": (lo, hi), "source": source, "help": help})
 
 
@@ -95,24 +97,15 @@ class Degradation:
                                  "failure: spall length reaching this")
 
     def __post_init__(self):
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            lo, hi = f.metadata["range"]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-                shown = f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else repr(v)
-                raise ConfigError(f"degradation.{f.name} = {shown}: must be a number in [{lo:g}, {hi:g}]"
-                                  + (f" {f.metadata['unit']}" if f.metadata["unit"] else ""))
+        for option in TABLE:
+            option.check(getattr(self, option.name))
         if self.initial_spall_mm >= self.failure_spall_mm:
-            raise ConfigError(f"degradation.initial_spall_mm = {self.initial_spall_mm:g} must be below "
-                              f"degradation.failure_spall_mm = {self.failure_spall_mm:g}")
+            raise refuse("degradation.initial_spall_mm", self.initial_spall_mm,
+                         f"below degradation.failure_spall_mm = {self.failure_spall_mm:g} mm")
 
     def replace(self, **changes: Any) -> "Degradation":
-        names = {f.name for f in dataclasses.fields(self)}
-        unknown = sorted(set(changes) - names)
-        if unknown:
-            raise ConfigError(f"degradation.{unknown[0]}: no such parameter (known: {', '.join(sorted(names))})")
-        return dataclasses.replace(self, **{k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-                                            for k, v in changes.items()})
+        """This with ``changes`` (field names) checked against their declarations (an int read as a float)."""
+        return dataclasses.replace(self, **{k: TABLE.check(f"degradation.{k}", v) for k, v in changes.items()})
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | None) -> "Degradation":
@@ -123,15 +116,19 @@ class Degradation:
         return dataclasses.asdict(self)
 
 
+TABLE = Table("degradation", "degradation key", tuple(
+    Option(f"degradation.{f.name}", "float", f.default, f.metadata["unit"], f.metadata["help"],
+           low=f.metadata["range"][0], high=f.metadata["range"][1], source=f.metadata["source"])
+    for f in dataclasses.fields(Degradation)), title="Degradation: [degradation] keys", intro=(
+    "The `[degradation]` table of a lives config (`configs/pronostia.toml`; `faultgen life simulate --set "
+    "degradation.KEY=VALUE`): the laws of `generator/life/degradation.py`, each with its source."))
+"""The degradation parameters as a table of the one option registry (:mod:`generator.validation`)."""
+
+
 def describe() -> str:
     """One line per parameter: name [unit] = default (range): help. Source."""
-    lines = []
-    for f in dataclasses.fields(Degradation):
-        m = f.metadata
-        unit = f" [{m['unit']}]" if m["unit"] else ""
-        lines.append(f"degradation.{f.name}{unit} = {f.default:g}  ({m['range'][0]:g} to {m['range'][1]:g}): "
-                     f"{m['help']}. Source: {m['source']}")
-    return "\n".join(lines)
+    return "\n".join(f"{o.key}{f' [{o.unit}]' if o.unit else ''} = {o.default:g}  ({o.low:g} to {o.high:g}): "
+                     f"{o.help}. Source: {o.source}" for o in TABLE)
 
 
 # --- initiation --------------------------------------------------------------------------------------

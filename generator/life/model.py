@@ -37,13 +37,14 @@ import io
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..validation import Option, Table
 from . import degradation as dg
 from . import features as ft
 from .runs import Run
@@ -54,55 +55,46 @@ FEATURES = ("ln_rms",) + tuple(f"ln_band_rms_{lo / 1000:g}_{hi / 1000:g}khz" for
     + ("ln_kurtosis",)
 
 
+def _o(default, kind: str, help: str, **kw):
+    """A field of :class:`RulOptions` with its declaration (:class:`generator.validation.Option`)."""
+    return field(default=default, metadata={"spec": dict(kind=kind, help=help, **kw)})
+
+
 @dataclass(frozen=True)
 class RulOptions:
-    """Options of :func:`train` (fixed before any score on real runs; docs/prognostics.md)."""
+    """Options of :func:`train` (fixed before any score on real runs; docs/prognostics.md); each declared with
+    its type, range and help (:data:`RUL_TABLE`, the RUL options' table of the one option registry)."""
 
-    baseline_snapshots: int = 30
-    window: int = 30
-    condition: bool = True
-    vibration: bool = False
-    hidden: int = 32
-    steps: int = 1500
-    lr: float = 3e-3
-    weight_decay: float = 1e-4
-    late_weight: float = 0.8
-    aux_weight: float = 0.1
-    samples_per_life: int = 256
-    seed: int = 0
+    baseline_snapshots: int = _o(30, "int", "snapshots whose median is the run's own scale (step 2)", low=1)
+    window: int = _o(30, "int", "snapshots of the running median (step 3)", low=1)
+    condition: bool = _o(True, "bool", "give the regressor ln L10 of the run's speed and load (step 4)")
+    vibration: bool = _o(False, "bool", "give the regressor the vibration features of steps 1-3")
+    hidden: int = _o(32, "int", "units of the perceptron's hidden layer", low=1)
+    steps: int = _o(1500, "int", "Adam steps (full batch)", low=1)
+    lr: float = _o(3e-3, "float", "Adam learning rate", low=0, low_open=True)
+    weight_decay: float = _o(1e-4, "float", "Adam weight decay")
+    late_weight: float = _o(0.8, "float", "weight of a late prediction in the auxiliary absolute error (early: "
+                            "1 - this)", low=0, low_open=True, high=1, high_open=True)
+    aux_weight: float = _o(0.1, "float", "weight of the auxiliary absolute error beside 1 - A")
+    samples_per_life: int = _o(256, "int", "snapshots drawn from every training life", low=1)
+    seed: int = _o(0, "int", "seed of the weights and of the drawn snapshots")
 
     def __post_init__(self):
-        for name in ("baseline_snapshots", "window", "hidden", "steps", "samples_per_life"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigError(f"rul option {name} = {getattr(self, name)}: must be at least 1")
-        if not self.lr > 0:
-            raise ConfigError(f"rul option lr = {self.lr}: must be > 0")
-        if not 0 < self.late_weight < 1:
-            raise ConfigError(f"rul option late_weight = {self.late_weight}: must be in (0, 1)")
+        for option in RUL_TABLE:
+            option.check(getattr(self, option.key))
 
     @classmethod
     def from_mapping(cls, values: dict[str, Any]) -> RulOptions:
-        known = {f.name: f.type for f in fields(cls)}
-        out = {}
-        for key, value in values.items():
-            if key not in known:
-                raise ConfigError(f"unknown rul option {key!r} (known: {', '.join(known)})")
-            default = getattr(cls(), key)
-            try:
-                out[key] = type(default)(value) if not isinstance(default, bool) else _bool(key, value)
-            except (TypeError, ValueError):
-                raise ConfigError(f"rul option {key} = {value!r}: not a {type(default).__name__}") from None
-        return cls(**out)
+        """From ``{"window": 10, ...}`` (``faultgen train --task rul --set KEY=VALUE``), each value checked."""
+        return cls(**RUL_TABLE.check_all(values))
 
 
-def _bool(key: str, value) -> bool:
-    if isinstance(value, bool):
-        return value
-    if str(value).lower() in ("true", "1", "yes"):
-        return True
-    if str(value).lower() in ("false", "0", "no"):
-        return False
-    raise ValueError(key)
+RUL_TABLE = Table("rul", "RUL option", tuple(
+    Option(f.name, f.metadata["spec"]["kind"], f.default, **{k: v for k, v in f.metadata["spec"].items() if k != "kind"})
+    for f in fields(RulOptions)), title="RUL options", intro=(
+    "The options of the RUL model (`faultgen train --task rul --set KEY=VALUE`, `--seed`; "
+    "`generator.life.model.RulOptions`), recorded in its model file."))
+"""The RUL options as a table of the one option registry (:mod:`generator.validation`)."""
 
 
 def snapshot_features(acc: np.ndarray, fs_hz: float) -> np.ndarray:

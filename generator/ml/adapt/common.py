@@ -9,7 +9,7 @@ import io
 import json
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from ...errors import ConfigError, warn
+from ...validation import Option, Table, refuse
 from ...io.hashing import canonical_sha256, file_sha256
 from ...realdata.index import IndexRow, RecordIndex, read_index
 from ..options import ADAPT_METHODS as METHODS, DEFAULT_ADAPT_METHOD as DEFAULT_METHOD
@@ -31,52 +32,60 @@ ADAPT_KEY = 0xADA  # spawn key of every seed adapt derives
 SOURCE_EPOCH = 1_000_000  # epoch keys of the source windows coral draws (apart from the training's epochs)
 
 
+def _a(default, kind: str, help: str, flag: str | None = None, **kw):
+    """A field of :class:`AdaptConfig` with its declaration (:class:`generator.validation.Option`)."""
+    return field(default=default, metadata={"spec": dict(kind=kind, help=help, flag=flag, **kw)})
+
+
 @dataclass(frozen=True)
 class AdaptConfig:
-    """How to adapt (see the module docstring); recorded in the adapted model file."""
+    """How to adapt (see the module docstring); recorded in the adapted model file.  Each field is declared
+    with its type, range and help (:data:`TABLE`, the adaptation options' table of the one option registry)."""
 
-    method: str = DEFAULT_METHOD
-    seed: int = 0
-    rounds: int = 3  # cbst: self-training rounds
-    portion: float = 0.2  # cbst: portion of each predicted class's records pseudo-labelled in round 1
-    portion_step: float = 0.05
-    portion_max: float = 0.5
-    epochs_per_round: int = 2  # cbst: passes over the pseudo-labelled windows per round
-    lr: float = 1e-4  # Adam learning rate of the fine-tuning steps (cbst, coral)
-    batch_size: int = 64
-    coral_epochs: int = 3
-    coral_lambda: float = 1.0
-    classes: tuple[str, ...] | None = None  # the classes the user knows are on the machine (--classes)
-    prior: str = "em"  # label-shift estimator: em (source-free) or bbse (needs source data)
-    guard: bool = True  # keep the source model when the guard says the adapted one is worse
-    guard_confidence: float = GUARD_CONFIDENCE  # chosen on the 1797 rpm CWRU records (docs/predictions.md)
-    guard_agreement: float = GUARD_AGREEMENT
-    guard_changes: int | None = GUARD_CHANGES  # record calls the adapted model may change (None: any)
+    method: str = _a(DEFAULT_METHOD, "str", "adaptation method (generator.ml.adapt)", "--method",
+                     choices=tuple(METHODS))
+    seed: int = _a(0, "int", "seed of dropout, batch order and source windows", "--seed", low=0, whole_floats=False)
+    rounds: int = _a(3, "int", "cbst: self-training rounds", low=1)
+    portion: float = _a(0.2, "float", "cbst: portion of each predicted class's records pseudo-labelled in round 1",
+                        low=0, low_open=True, high=1)
+    portion_step: float = _a(0.05, "float", "cbst: portion added per round", low=0)
+    portion_max: float = _a(0.5, "float", "cbst: largest portion (>= portion)", low=0, low_open=True, high=1)
+    epochs_per_round: int = _a(2, "int", "cbst: passes over the pseudo-labelled windows per round", low=1)
+    lr: float = _a(1e-4, "float", "Adam learning rate of the fine-tuning steps (cbst, coral)", low=0, low_open=True)
+    batch_size: int = _a(64, "int", "windows per optimiser step", low=1)
+    coral_epochs: int = _a(3, "int", "coral: passes over the target windows", low=1)
+    coral_lambda: float = _a(1.0, "float", "coral: weight of the CORAL loss", low=0)
+    classes: tuple[str, ...] | None = _a(None, "strs", "the classes the user knows are on the machine (unset: "
+                                         "estimated)", "--classes", optional=True)
+    prior: str = _a("em", "str", "label-shift estimator: em (source-free) or bbse (needs source data)", "--prior",
+                    choices=("em", "bbse"))
+    guard: bool = _a(True, "bool", "keep the source model when the guard says the adapted one is worse",
+                     "--no-guard")
+    guard_confidence: float = _a(GUARD_CONFIDENCE, "float", "source-model window probability from which its call "
+                                 "counts as confident (chosen on the 1797 rpm CWRU records: docs/predictions.md)",
+                                 "--guard-confidence", low=0, low_open=True, high=1)
+    guard_agreement: float = _a(GUARD_AGREEMENT, "float", "share of the confident source calls the adapted model "
+                                "must keep", "--guard-agreement", low=0, low_open=True, high=1)
+    guard_changes: int | None = _a(GUARD_CHANGES, "int", "record calls the adapted model may change (unset: any)",
+                                   "--guard-changes", low=0, optional=True, whole_floats=False)
 
     def check(self) -> None:
-        if self.method not in METHODS:
-            raise ConfigError(f"--method {self.method}: unknown (use {', '.join(METHODS)})")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"--seed {self.seed}: must be an integer >= 0")
-        for name in ("rounds", "epochs_per_round", "batch_size", "coral_epochs"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} = {getattr(self, name)}: must be at least 1")
-        if not 0 < self.portion <= self.portion_max <= 1 or self.portion_step < 0:
-            raise ConfigError(f"portion {self.portion}, step {self.portion_step}, max {self.portion_max}: need "
-                              "0 < portion <= max <= 1 and step >= 0")
-        if self.prior not in ("em", "bbse"):
-            raise ConfigError(f"--prior {self.prior}: unknown (use em, bbse)")
-        for name in ("guard_confidence", "guard_agreement"):
-            if not 0 < getattr(self, name) <= 1:
-                raise ConfigError(f"--{name.replace('_', '-')} {getattr(self, name):g}: must lie in (0, 1]")
-        if self.guard_changes is not None and (isinstance(self.guard_changes, bool) or
-                                               not isinstance(self.guard_changes, int) or self.guard_changes < 0):
-            raise ConfigError(f"--guard-changes {self.guard_changes}: must be an integer >= 0")
-        if not self.lr > 0 or not self.coral_lambda >= 0:
-            raise ConfigError(f"lr {self.lr}, coral_lambda {self.coral_lambda}: need lr > 0, coral_lambda >= 0")
+        """Every value against its declaration (named by its flag where it has one), then portion <= max."""
+        for option in TABLE:
+            option.check(getattr(self, option.key), option.flag if option.key != "guard" else None)
+        if self.portion > self.portion_max:
+            raise refuse("portion", self.portion, f"<= portion_max = {self.portion_max:g}")
 
     def portions(self) -> list[float]:
         return [min(self.portion_max, self.portion + r * self.portion_step) for r in range(self.rounds)]
+
+
+TABLE = Table("adaptation", "adaptation option", tuple(
+    Option(f.name, f.metadata["spec"]["kind"], f.default, **{k: v for k, v in f.metadata["spec"].items() if k != "kind"})
+    for f in fields(AdaptConfig)), title="Adaptation options", intro=(
+    "The options of `faultgen adapt` (`generator.adapt`), recorded in the adapted model file; those without a "
+    "flag are the Python API's (`generator.ml.adapt.AdaptConfig`)."))
+"""The adaptation options as a table of the one option registry (:mod:`generator.validation`)."""
 
 
 
