@@ -30,13 +30,14 @@ from __future__ import annotations
 
 import json
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..validation import Option, Table, refuse, unknown
 from . import degradation as dg
 from .runs import Run
 
@@ -67,24 +68,22 @@ class LifeSpec:
     name: str = "lives"
 
     def __post_init__(self):
+        """Every value against its declaration in :data:`LIFE_TABLE` (checked, not converted)."""
         owned = sorted(set(self.static) & set(_OWNED_KEYS))
         if owned:
-            raise ConfigError(f"[static] {owned[0]}: set by each life's defect state, not a static key")
-        if not self.conditions:
-            raise ConfigError("[life] conditions: at least one (speed_rpm, radial_load_n)")
-        for speed, load in self.conditions:
-            if not (speed > 0 and load > 0):
-                raise ConfigError(f"[life] conditions: speed_rpm = {speed}, radial_load_n = {load} must be > 0")
-        if not self.interval_s > 0:
-            raise ConfigError(f"[life] interval_s = {self.interval_s}: must be > 0")
-        if self.fault_type == "none":
-            raise ConfigError("[life] fault_type = 'none': a life needs a defect type to grow")
-        if self.max_snapshots < 2:
-            raise ConfigError(f"[life] max_snapshots = {self.max_snapshots}: must be >= 2")
+            raise ConfigError(f"[static] {owned[0]}: must be left out (each life's defect state sets it)")
+        for option in LIFE_TABLE:
+            if option.key in ("seed", "name") or option.section == "life" and "." not in option.name:
+                value = getattr(self, option.name)
+                option.check([dict(zip(("speed_rpm", "radial_load_n"), c)) for c in value]
+                             if option.kind == "tables" else value)
+        for i, (speed, load) in enumerate(self.conditions):
+            for key, value in (("speed_rpm", speed), ("radial_load_n", load)):
+                LIFE_TABLE.by_key[f"life.conditions.{key}"].check(value, f"life.conditions[{i}].{key}")
         duration = float(self.static.get("signal.duration_s", 1.0))
         if duration > self.interval_s:
-            raise ConfigError(f"signal.duration_s = {duration:g} s is longer than [life] interval_s = "
-                              f"{self.interval_s:g} s")
+            raise refuse("signal.duration_s", duration, f"<= life.interval_s = {self.interval_s:g} s (one snapshot "
+                         "per interval)")
 
     def to_json(self) -> str:
         return json.dumps({"name": self.name, "seed": self.seed, "static": dict(self.static),
@@ -104,10 +103,10 @@ def load_spec(path: str | Path, overrides: Mapping[str, Any] | None = None) -> L
         raise ConfigError(f"{path}: cannot read ({type(exc).__name__})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})".splitlines()[0]) from None
-    unknown = sorted(set(doc) - {"name", "seed", "static", "life", "degradation"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown section or key {unknown[0]!r} "
-                          "(name, seed, [static], [life], [degradation])")
+    top_keys = ("name", "seed", "static", "life", "degradation")
+    for key in doc:
+        if key not in top_keys:
+            raise unknown(key, "section or key of a lives config", top_keys, as_written=f"{path}: {key}")
     static = _flatten(doc.get("static", {}))
     life = dict(doc.get("life", {}))
     deg = dict(doc.get("degradation", {}))
@@ -121,13 +120,24 @@ def load_spec(path: str | Path, overrides: Mapping[str, Any] | None = None) -> L
             deg[key[12:]] = value
         else:
             static[key] = value
-    bad = sorted(set(life) - LIFE_KEYS)
-    if bad:
-        raise ConfigError(f"{path}: [life] {bad[0]}: unknown (known: {', '.join(sorted(LIFE_KEYS))})")
-    conditions = tuple((float(c["speed_rpm"]), float(c["radial_load_n"])) for c in life.pop("conditions", [])) \
-        or ((1800.0, 4000.0),)
+    for key in life:
+        if f"life.{key}" not in LIFE_TABLE or "." in key:
+            raise unknown(f"life.{key}", LIFE_TABLE.noun, [k for k in LIFE_TABLE.by_key if k.count(".") == 1],
+                          as_written=f"{path}: life.{key}")
+    conditions = ((1800.0, 4000.0),)
+    if "conditions" in life:
+        conditions = tuple(_condition(c, i) for i, c in enumerate(LIFE_TABLE.check("life.conditions",
+                                                                                      life.pop("conditions"))))
     return LifeSpec(static=static, conditions=conditions, degradation=dg.Degradation.from_mapping(deg),
-                    seed=int(top["seed"]), name=str(top["name"]), **life)
+                    seed=LIFE_TABLE.check("seed", top["seed"]), name=LIFE_TABLE.check("name", top["name"]), **life)
+
+
+def _condition(table: Mapping[str, Any], i: int) -> tuple[float, float]:
+    """One ``[[life.conditions]]`` table -> (speed_rpm, radial_load_n), each checked."""
+    for key in table:
+        LIFE_TABLE.lookup(f"life.conditions.{key}", f"life.conditions[{i}].{key}")
+    return tuple(float(LIFE_TABLE.check(f"life.conditions.{key}", table.get(key), f"life.conditions[{i}].{key}"))
+                 for key in ("speed_rpm", "radial_load_n"))
 
 
 def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -140,6 +150,45 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             flat[f"{prefix}{key}"] = value
     return flat
+
+
+def _life_fault_type(value: str) -> str | None:
+    from ..params import _fault_type_reason
+
+    return "" if value == "none" else _fault_type_reason(value)
+
+
+_LIFE_DEFAULTS = {f.name: f.default for f in fields(LifeSpec)}
+LIFE_TABLE = Table("life", "[life] key", (
+    Option("name", "str", "the file's stem", help="name of the lives (a corpus's name)"),
+    Option("seed", "int", _LIFE_DEFAULTS["seed"], help="root seed: life i is drawn from (seed, i) alone", low=0,
+           high=2**63 - 1),
+    Option("life.interval_s", "float", _LIFE_DEFAULTS["interval_s"], "s", "time between snapshots", low=0,
+           low_open=True),
+    Option("life.fault_type", "str", _LIFE_DEFAULTS["fault_type"], help="the defect that grows (the simulator's "
+           "fault.type)", range_note="distinct ones of 'outer_race', 'inner_race', 'ball' joined by '+' (a life "
+           "needs a defect to grow)", valid=_life_fault_type),
+    Option("life.severe_spall_mm", "float", _LIFE_DEFAULTS["severe_spall_mm"], "mm", "health stage 2 (severe) "
+           "from this spall length"),
+    Option("life.quantum_g", "float", _LIFE_DEFAULTS["quantum_g"], "g", "the snapshots are rounded to this step "
+           "(0 or less: not rounded)"),
+    Option("life.clip_g", "float", _LIFE_DEFAULTS["clip_g"], "g", "the snapshots are clipped at +-this (0 or "
+           "less: not clipped)"),
+    Option("life.max_snapshots", "int", _LIFE_DEFAULTS["max_snapshots"], help="a life ends after this many "
+           "snapshots at the latest", low=2),
+    Option("life.conditions", "tables", [{"speed_rpm": s, "radial_load_n": n} for s, n in
+                                         _LIFE_DEFAULTS["conditions"]], help="the operating conditions, one "
+           "drawn per life (equally likely): [[life.conditions]] tables of speed_rpm and radial_load_n",
+           range_note="at least one, each of speed_rpm and radial_load_n", valid=lambda v: None if v else ""),
+    Option("life.conditions.speed_rpm", "float", None, "rpm", "shaft speed of a condition", low=0, low_open=True),
+    Option("life.conditions.radial_load_n", "float", None, "N", "radial load of a condition", low=0,
+           low_open=True),
+), title="Lives: top-level and [life] keys", intro=(
+    "A lives config (`configs/pronostia.toml`, read by `faultgen life simulate`): `name`, `seed`, `[static]` "
+    "(simulator keys, above, except those each life's defect state sets), `[life]` (here) and "
+    "`[degradation]` (below).  `--set life.KEY=VALUE` sets one; a life's keys never enter a record's config "
+    "or its hash."))
+"""The keys of a lives config as a table of the one option registry (:mod:`generator.validation`)."""
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: compared by identity
