@@ -157,6 +157,9 @@ class Option:
             return "one of " + ", ".join(value_text(c) for c in self.choices)
         if self.kind == "bool":
             return "true or false"
+        if self.kind in ("strs", "transform", "tables"):
+            return {"strs": "a list of names", "transform": "a chain or a list of specs",
+                    "tables": "a list of tables"}[self.kind]
         parts = []
         if self.low is not None:
             parts.append(f"{'>' if self.low_open else '>='} {_number(self.kind, self.low)}")

@@ -629,7 +629,7 @@ def test_the_guard_keeps_the_source_weights_when_it_has_nothing_to_check_against
     assert doc["weights_sha256"] == src["weights_sha256"]
     assert doc["adaptations"][-1]["guard"]["kept"] == "source"
     _one_line_error(capsys, _adapt(model, rig / "index.csv", out, "--guard-agreement", "0"),
-                    "--guard-agreement 0: must lie in (0, 1]")
+                    "--guard-agreement 0: must be a number > 0 and <= 1")
     _one_line_error(capsys, _adapt(model, rig / "index.csv", out, "--guard-changes", "-1"),
                     "--guard-changes -1: must be an integer >= 0")
 

@@ -71,7 +71,7 @@ def test_simulate_matches_the_cli_record(tmp_path):
 @pytest.mark.parametrize("call, message", [
     (lambda: generator.simulate({"fault.tpye": "ball"}), "fault.tpye: unknown key (did you mean 'fault.type'?)"),
     (lambda: generator.simulate(fault_sise_mm=0.3), "fault_sise_mm= (read as fault.sise_mm: unknown key"),
-    (lambda: generator.simulate({"fault.type": "ball"}), "fault.size_mm must be > 0 for fault.type = 'ball'"),
+    (lambda: generator.simulate({"fault.type": "ball"}), "fault.size_mm = 0.0: must be > 0 for fault.type = 'ball'"),
     (lambda: generator.simulate("no/such.toml"), "no/such.toml: no such config file"),
     (lambda: generator.simulate(3), "config: expected a TOML path or a dict, got int"),
 ])
@@ -183,13 +183,13 @@ def test_train_evaluate_and_adapt_are_the_commands(tmp_path):
 
 
 def test_the_python_functions_refuse_as_the_commands_do(tmp_path):
-    with pytest.raises(ConfigError, match=r"^epochz=1: unknown training option \(did you mean epochs\?\)$"):
+    with pytest.raises(ConfigError, match=r"^epochz=1: unknown training option \(did you mean 'epochs'\?\)$"):
         generator.train(tmp_path, None, options={"epochz": 1})
     with pytest.raises(ConfigError, match="stride = 0: must be at least 1"):
         generator.evaluate(tmp_path / "m.pt", tmp_path / "i.csv", stride=0)
     with pytest.raises(ConfigError, match="channel selects a CWRU sensor"):
         generator.evaluate(tmp_path / "m.pt", tmp_path / "i.csv", channel="DE")
-    with pytest.raises(ConfigError, match="--method nope: unknown"):
+    with pytest.raises(ConfigError, match="--method nope: must be one of 'adabn', 'cbst', 'coral'"):
         generator.adapt(tmp_path / "m.pt", None, index=tmp_path / "i.csv", method="nope")
 
 

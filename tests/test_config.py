@@ -26,12 +26,12 @@ def test_set_overrides_parse_toml_values_and_bare_strings(tmp_path):
 
 
 @pytest.mark.parametrize("flat,message", [
-    ({"operating.speed_rpm": 0}, "operating.speed_rpm = 0.0 rpm is out of range (must be > 0 and <= 60000)"),
-    ({"model.deformation": 1}, "model.deformation: expected true or false, got 1"),
-    ({"bearing.n_balls": 2.5}, "bearing.n_balls: expected an integer, got 2.5"),
-    ({"fault.type": "outer_race"}, "fault.size_mm must be > 0 for fault.type = 'outer_race'"),
-    ({"signal.fs_hz": float("inf")}, "signal.fs_hz: expected a finite number"),
-    ({"model.friction_coefficient": 2}, "model.friction_coefficient = 2.0 is out of range (must be >= 0 and <= 1)"),
+    ({"operating.speed_rpm": 0}, "operating.speed_rpm = 0: must be a number > 0 and <= 60000 rpm"),
+    ({"model.deformation": 1}, "model.deformation = 1: must be true or false"),
+    ({"bearing.n_balls": 2.5}, "bearing.n_balls = 2.5: must be an integer >= 3 and <= 64"),
+    ({"fault.type": "outer_race"}, "fault.size_mm = 0.0: must be > 0 for fault.type = 'outer_race'"),
+    ({"signal.fs_hz": float("inf")}, "signal.fs_hz = inf: must be a number > 0 and <= 1e+07 Hz"),
+    ({"model.friction_coefficient": 2}, "model.friction_coefficient = 2: must be a number >= 0 and <= 1"),
 ])
 def test_resolve_rejects_with_the_key_named(flat, message):
     with pytest.raises(ConfigError) as err:
@@ -65,7 +65,7 @@ def test_set_none_unsets_an_optional_number_only():
     assert parse_override("signal.snr_db=None") == ("signal.snr_db", None)
     assert parse_override("fault.type=none") == ("fault.type", "none")
     assert load(None, ["sensor.angle_deg=30", "sensor.angle_deg=none"]).sensor.angle_deg is None
-    with pytest.raises(ConfigError, match="operating.speed_rpm: expected a number, got 'none'"):
+    with pytest.raises(ConfigError, match="operating.speed_rpm = 'none': must be a number > 0"):
         load(None, ["operating.speed_rpm=none"])
     doc = apply_overrides({"static": {"signal": {"snr_db": 30}}}, ["signal.snr_db=none"])
     assert doc["static"]["signal"]["snr_db"] is None
@@ -138,7 +138,7 @@ def test_with_keys_checks_as_the_registry_does():
     assert cfg.with_keys({"fault.type": "ball", "fault.size_mm": 0.3}).fault.kinds == ("ball",)
     with pytest.raises(ConfigError, match="fault.size_mx: unknown key"):
         cfg.with_keys({"fault.size_mx": 0.3})
-    with pytest.raises(ConfigError, match=r"operating.speed_rpm = -1.0 rpm is out of range"):
+    with pytest.raises(ConfigError, match=r"operating.speed_rpm = -1: must be a number > 0"):
         cfg.with_keys({"operating.speed_rpm": -1})
-    with pytest.raises(ConfigError, match="fault.size_mm must be > 0 for fault.type = 'ball'"):
+    with pytest.raises(ConfigError, match="fault.size_mm = 0.0: must be > 0 for fault.type = 'ball'"):
         cfg.with_keys({"fault.type": "ball"})

@@ -25,12 +25,15 @@ def test_the_keys_reference_is_what_faultgen_keys_prints(capsys):
 
 
 def test_the_keys_reference_lists_every_registry_key_once():
-    from generator.commands.keys import keys_page
-    from generator.params import PARAMS
+    """Each table of the option registry has its section, which lists each of its keys once."""
+    from generator.commands.keys import keys_page, tables
 
-    rows = keys_page().splitlines()
-    for prm in PARAMS:
-        assert sum(row.startswith(f"| `{prm.key}` |") for row in rows) == 1, prm.key
+    page = keys_page()
+    assert len(tables()) == 6
+    for table in tables():
+        rows = page.split(f"\n## {table.title}\n", 1)[1].split("\n## ", 1)[0].splitlines()
+        for opt in table:
+            assert sum(row.startswith(f"| `{opt.key}` |") for row in rows) == 1, (table.name, opt.key)
 
 
 def test_the_validation_pages_are_what_the_renderer_writes():

@@ -163,15 +163,15 @@ def test_speed_profiles_move_the_fault_line_with_the_speed(profile):
 
 
 BAD = [
-    (["fault.type=crack"], "fault.type: 'crack' is not 'none'"),
-    (["fault.type=outer_race+outer_race"], "fault.type: 'outer_race+outer_race' is not"),
+    (["fault.type=crack"], "fault.type = 'crack': must be 'none', or distinct ones of 'outer_race', 'inner_race', 'ball' joined by '+'"),
+    (["fault.type=outer_race+outer_race"], "fault.type = 'outer_race+outer_race': must be 'none', or distinct"),
     (["fault.depth_mm=5"], "fault.depth_mm = 5 mm is deeper than physical"),
-    (["model.slip_percent=12"], "model.slip_percent = 12.0 % is out of range (must be >= 0 and <= 10)"),
-    (["model.slip_percent=-1"], "model.slip_percent = -1.0 % is out of range"),
+    (["model.slip_percent=12"], "model.slip_percent = 12: must be a number >= 0 and <= 10 %"),
+    (["model.slip_percent=-1"], "model.slip_percent = -1: must be a number >= 0"),
     (["transfer.resonance_hz=60000"], "transfer.resonance_hz = 60000 Hz is above the Nyquist frequency"),
     (["fault.ball_index=9", "fault.type=ball"], "fault.ball_index = 9 is not a ball of a 9-ball bearing"),
     (["operating.speed_profile=ramp"], "operating.speed_end_rpm: required"),
-    (["fault.ball_wander=-1"], "fault.ball_wander = -1.0 is out of range"),
+    (["fault.ball_wander=-1"], "fault.ball_wander = -1: must be a number >= 0 and <= 20"),
 ]
 
 

@@ -90,12 +90,12 @@ def test_state_and_parameters():
     assert dg.state_of(deg, 10.0).depth_mm == deg.max_depth_mm
     assert s.floor_rms_g == pytest.approx(deg.floor_rms_g + deg.roughness_g_per_mm)
     assert not dg.state_of(deg, 0.0).initiated
-    with pytest.raises(ConfigError, match=r"degradation.paris_exponent = 0.5: must be a number in \[1, 8\]"):
+    with pytest.raises(ConfigError, match=r"^degradation.paris_exponent = 0.5: must be a number >= 1 and <= 8$"):
         dg.Degradation(paris_exponent=0.5)
-    with pytest.raises(ConfigError, match="degradation.nope: no such parameter"):
+    with pytest.raises(ConfigError, match=r"^degradation.nope: unknown degradation key \("):
         deg.replace(nope=1)
     assert dg.Degradation.from_mapping({"degradation.paris_exponent": 3}).paris_exponent == 3.0
-    with pytest.raises(ConfigError, match="initial_spall_mm = 2 must be below"):
+    with pytest.raises(ConfigError, match="initial_spall_mm = 2.0: must be below degradation.failure_spall_mm = 1.5 mm"):
         dg.Degradation(initial_spall_mm=2.0, failure_spall_mm=1.5)
     text = dg.describe()
     assert "degradation.life_exponent = 3" in text and "ISO 281" in text

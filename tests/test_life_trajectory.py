@@ -38,17 +38,17 @@ def test_pronostia_config():
 
 
 def test_spec_refusals(tmp_path):
-    with pytest.raises(ConfigError, match=r"\[life\] nope: unknown"):
+    with pytest.raises(ConfigError, match=r"life.nope: unknown \[life\] key"):
         tj.load_spec(CONFIG, {"life.nope": 1})
-    with pytest.raises(ConfigError, match=r"\[static\] fault.size_mm: set by each life's defect state"):
+    with pytest.raises(ConfigError, match=r"\[static\] fault.size_mm: must be left out \(each life's defect state sets it\)"):
         tj.load_spec(CONFIG, {"fault.size_mm": 0.3})
-    with pytest.raises(ConfigError, match=r"degradation.paris_exponent = 0: must be a number"):
+    with pytest.raises(ConfigError, match=r"^degradation.paris_exponent = 0: must be a number >= 1 and <= 8$"):
         tj.load_spec(CONFIG, {"degradation.paris_exponent": 0})
-    with pytest.raises(ConfigError, match="longer than"):
+    with pytest.raises(ConfigError, match=r"^signal.duration_s = 0.1: must be <= life.interval_s = 0.05 s"):
         tj.load_spec(CONFIG, {"life.interval_s": 0.05})
     bad = tmp_path / "bad.toml"
     bad.write_text("[sweep]\nx = 1\n")
-    with pytest.raises(ConfigError, match="unknown section or key 'sweep'"):
+    with pytest.raises(ConfigError, match=r"bad.toml: sweep: unknown section or key of a lives config \(known: name, seed, static, life, degradation\)$"):
         tj.load_spec(bad)
 
 

@@ -473,9 +473,10 @@ def test_inspect_a_single_shard(reference, capsys):
 BASE = "seed = 1\n[static]\nsignal.duration_s = 0.05\nsignal.fs_hz = 12000\nmodel.settle_s = 0.01\n"
 ERRORS = [
     ("[sweep]\noperating.sped_rpm = [1, 2]", "sweep.operating.sped_rpm: unknown key (did you mean 'operating.speed_rpm'?)"),
-    ("[sweep]\noperating.speed_rpm = [1000, -5]", "sweep.operating.speed_rpm: operating.speed_rpm = -5.0 rpm is out of range"),
+    ("[sweep]\noperating.speed_rpm = [1000, -5]", "sweep.operating.speed_rpm: operating.speed_rpm = -5: must be a number > 0 and <= 60000 rpm"),
     ("[sweep]\nfault.type = ['none', 'outer_race']\nfault.size_mm = [0.2, 0.4]",
-     "sweep point 0 (fault.type='none', fault.size_mm=0.2): fault.size_mm = 0.2 mm given for a healthy bearing"),
+     "sweep point 0 (fault.type='none', fault.size_mm=0.2): fault.size_mm = 0.2: must be 0 for a healthy bearing "
+     "(fault.type = 'none')"),
     ("[sweep]\nfault.type = ['outer_race']\nfault.size_mm = [0.2, 9.0]",
      "sweep point 1 (fault.type='outer_race', fault.size_mm=9.0): fault.size_mm = 9 mm is not smaller than the ball"),
     ("[sweep]\nsignal.fs_hz = [12000, 24000]", "sweep.signal.fs_hz: signal.fs_hz cannot be swept"),
@@ -489,8 +490,8 @@ ERRORS = [
      "sweep.cases[0].operating.speed_rpm: operating.speed_rpm is swept both in [sweep] and in this case"),
     ("[static.operating]\nspeed_rpm = 5\n[sweep]\noperating.speed_rpm = [1, 2]",
      "static.operating.speed_rpm: operating.speed_rpm is also swept"),
-    ("[static.fault]\ntype = 'outer_race'", "sweep point 0 (static keys only): fault.size_mm must be > 0"),
-    ("[sweep]\nfault.type = {choice = ['none', 'inner']}", "sweep.fault.type: fault.type: 'inner' is not"),
+    ("[static.fault]\ntype = 'outer_race'", "sweep point 0 (static keys only): fault.size_mm = 0.0: must be > 0"),
+    ("[sweep]\nfault.type = {choice = ['none', 'inner']}", "sweep.fault.type: fault.type = 'inner': must be 'none', or distinct ones of"),
     ("[sweep]\nrepeats = 3", "sweep.repeats: repeats is a top-level key; write it before the first [table]"),
     ("[operating]\nspeed_rpm = 5", "operating: unknown sweep-config key ([static] and [sweep] hold the registry keys)"),
 ]

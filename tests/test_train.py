@@ -280,7 +280,7 @@ def test_bad_inputs_are_one_line_errors(model, cwru_subset, shard, tmp_path, cap
     _one_line_error(capsys, main(tr + [str(tmp_path / "nowhere")]), "no such file or folder")
     _one_line_error(capsys, main(tr + [str(shard), "--transform", "wavelet"]), "transform 'wavelet': unknown")
     _one_line_error(capsys, main(tr + [str(shard), "--channel", "z"]), "no channel 'z'")
-    _one_line_error(capsys, main(tr + [str(shard), "--epochs", "0"]), "--epochs 0: must be at least 1")
+    _one_line_error(capsys, main(tr + [str(shard), "--epochs", "0"]), "--epochs 0: must be an integer >= 1")
     _one_line_error(capsys, main(tr + [str(shard), "--window", "50000"]),
                     "records of 12000 samples are shorter than the 50000-sample window")
     assert not (tmp_path / "m.pt").exists()
@@ -320,15 +320,15 @@ def test_toml_table_then_set_then_flags(tmp_path):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("[train]\nepochs = 0\n", "train.toml: train.epochs = 0: must be at least 1"),
-    ("[train]\nlr = -1\n", "train.toml: train.lr = -1: must be in (0, 3.40282e+38]"),
-    ("[train]\nepoch = 3\n", "train.toml: train.epoch = 3: unknown training option (did you mean epochs?)"),
-    ("[train]\nwindows = \"sliding\"\n", "train.windows = 'sliding': must be 'grid' or 'random'"),
-    ("[train]\nrecipe = \"fancy\"\n", "train.recipe = 'fancy': unknown recipe (use sim2real or plain)"),
-    ("[train.augment]\npolarity = 2.0\n", "train.augment.polarity = 2.0: must be in [0, 1]"),
-    ("[train]\nval_fraction = 1.0\n", "train.val_fraction = 1.0: must be in [0, 1)"),
+    ("[train]\nepochs = 0\n", "train.toml: train.epochs = 0: must be an integer >= 1"),
+    ("[train]\nlr = -1\n", "train.toml: train.lr = -1: must be a number > 0 and <= 3.40282e+38"),
+    ("[train]\nepoch = 3\n", "train.toml: train.epoch = 3: unknown training option (did you mean 'epochs'?)"),
+    ("[train]\nwindows = \"sliding\"\n", "train.windows = 'sliding': must be one of 'grid', 'random'"),
+    ("[train]\nrecipe = \"fancy\"\n", "train.recipe = 'fancy': must be one of 'sim2real', 'plain'"),
+    ("[train.augment]\npolarity = 2.0\n", "train.augment.polarity = 2.0: must be a number >= 0 and <= 1"),
+    ("[train]\nval_fraction = 1.0\n", "train.val_fraction = 1.0: must be a number >= 0 and < 1"),
     ("[train]\ncoord = 1\n", "train.coord = 1: must be true or false"),
-    ("[train]\ntransform = \"wavelet\"\n", "train.transform = 'wavelet': transform 'wavelet': unknown"),
+    ("[train]\ntransform = \"wavelet\"\n", "train.transform = 'wavelet': must be a transform chain or a list of transform specs (transform 'wavelet': unknown"),
     ("[sweep]\n", "train.toml: no [train] table"),
     ("[train\n", "train.toml: invalid TOML"),
 ])
@@ -341,15 +341,15 @@ def test_bad_training_options_name_the_option_in_one_line(tmp_path, shard, capsy
 
 def test_bad_flags_and_sets_are_one_line_errors(tmp_path, shard, capsys):
     tr = ["train", "--data", str(shard), "--out", str(tmp_path / "m.pt"), "--quiet"]
-    _one_line_error(capsys, main(tr + ["--lr", "0"]), "--lr 0.0: must be in (0, 3.40282e+38]")
-    _one_line_error(capsys, main(tr + ["--members", "0"]), "--members 0: must be at least 1")
+    _one_line_error(capsys, main(tr + ["--lr", "0"]), "--lr 0.0: must be a number > 0 and <= 3.40282e+38")
+    _one_line_error(capsys, main(tr + ["--members", "0"]), "--members 0: must be an integer >= 1")
     _one_line_error(capsys, main(tr + ["--set", "augment.gain=[3]"]),
-                    "--set augment.gain=[3]: must be two numbers [low, high]")
-    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[5, 1]"]), "augment.gain = [5.0, 1.0]: low is above high")
-    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[0, 1]"]), "--set augment.gain=[0, 1]: must be > 0")
+                    "--set augment.gain=[3]: must be two numbers [low, high], each > 0")
+    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[5, 1]"]), "augment.gain = [5.0, 1.0]: must be [low, high] with low <= high")
+    _one_line_error(capsys, main(tr + ["--set", "augment.gain=[0, 1]"]), "--set augment.gain=[0, 1]: must be two numbers [low, high], each > 0")
     _one_line_error(capsys, main(tr + ["--set", "augment.polarty=0.3"]), "--set augment.polarty=0.3: unknown training "
-                    "option (did you mean augment.polarity?)")
-    _one_line_error(capsys, main(tr + ["--set", "augment.kind=physics"]), "--set augment.kind=physics: must be")
+                    "option (did you mean 'augment.polarity'?)")
+    _one_line_error(capsys, main(tr + ["--set", "augment.kind=physics"]), "--set augment.kind=physics: must be one of 'sim2real', 'none'")
     _one_line_error(capsys, main(tr + ["--set", "epochs"]), "--set 'epochs': expected KEY=VALUE")
     assert not (tmp_path / "m.pt").exists()
 

@@ -160,7 +160,7 @@ def _life_fault_type(value: str) -> str | None:
 
 _LIFE_DEFAULTS = {f.name: f.default for f in fields(LifeSpec)}
 LIFE_TABLE = Table("life", "[life] key", (
-    Option("name", "str", "the file's stem", help="name of the lives (a corpus's name)"),
+    Option("name", "str", None, help="name of the lives (unset: the config file's stem)", optional=True),
     Option("seed", "int", _LIFE_DEFAULTS["seed"], help="root seed: life i is drawn from (seed, i) alone", low=0,
            high=2**63 - 1),
     Option("life.interval_s", "float", _LIFE_DEFAULTS["interval_s"], "s", "time between snapshots", low=0,
