@@ -48,7 +48,7 @@ def test_spec_refusals(tmp_path):
         tj.load_spec(CONFIG, {"life.interval_s": 0.05})
     bad = tmp_path / "bad.toml"
     bad.write_text("[sweep]\nx = 1\n")
-    with pytest.raises(ConfigError, match=r"bad.toml: sweep: unknown section or key of a lives config \(known: name, seed, static, life, degradation\)$"):
+    with pytest.raises(ConfigError, match=r"bad.toml: sweep: unknown section or key of a lives config \(did you mean 'seed'\?\)$"):
         tj.load_spec(bad)
 
 
