@@ -76,6 +76,15 @@ class AdaptConfig:
         if self.portion > self.portion_max:
             raise refuse("portion", self.portion, f"<= portion_max = {self.portion_max:g}")
 
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "AdaptConfig":
+        """From ``{"method": "coral", "rounds": 1, ...}``: each key looked up in :data:`TABLE`, the config checked."""
+        for key in values:
+            TABLE.lookup(key)
+        config = cls(**values)
+        config.check()
+        return config
+
     def portions(self) -> list[float]:
         return [min(self.portion_max, self.portion + r * self.portion_step) for r in range(self.rounds)]
 
