@@ -166,7 +166,7 @@ class Option:
             parts.append(f"{'>' if self.low_open else '>='} {_number(self.kind, self.low)}")
         if self.high is not None:
             parts.append(f"{'<' if self.high_open else '<='} {_number(self.kind, self.high)}")
-        return " and ".join(parts) if parts else ("any text" if self.kind == "str" else "any")
+        return " and ".join(parts) if parts else {"str": "any text", "int": "any integer"}.get(self.kind, "any number")
 
     def expects(self) -> str:
         """What a value must be, in full: the one text of every refusal of a value of this option."""

@@ -375,7 +375,8 @@ def test_bad_inputs_are_one_line_errors(model, rig, tmp_path, capsys):
     _one_line_error(capsys, _adapt(model, tmp_path / "missing.csv", out), "missing.csv: index file not found")
     (tmp_path / "empty.csv").write_text("path,label,fs_hz,speed_rpm\n")
     _one_line_error(capsys, _adapt(model, tmp_path / "empty.csv", out), "empty.csv: no records")
-    _one_line_error(capsys, _adapt(model, rig / "index.csv", out, "--method", "nope"), "--method nope: unknown")
+    _one_line_error(capsys, _adapt(model, rig / "index.csv", out, "--method", "nope"),
+                    "--method nope: must be one of 'adabn', 'cbst', 'coral'")
     (tmp_path / "nopath.csv").write_text("file,fs_hz,speed_rpm\nr0.npy,12000,1797\n")
     _one_line_error(capsys, _adapt(model, tmp_path / "nopath.csv", out), "no 'path' column")
     (tmp_path / "gone.csv").write_text("path,fs_hz,speed_rpm\nnot_there.npy,12000,1797\n")
