@@ -182,7 +182,8 @@ def test_import_generator_is_light_and_the_functions_are_plain():
 
 
 FLOORS = (  # from the ground up (docs/architecture.md); a module may import its own floor and the ones below
-    ("ground", ("generator._version", "generator.errors", "generator.threads", "generator.params", "generator.bearing",
+    ("ground", ("generator._version", "generator.errors", "generator.validation", "generator.threads", "generator.params",
+                "generator.bearing",
                 "generator.analysis", "generator.io")),
     ("config", ("generator.config",)),
     ("physics", ("generator.physics",)),
