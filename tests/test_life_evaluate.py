@@ -51,7 +51,7 @@ def test_refusals(tmp_path):
     runs = _runs()
     bad = tmp_path / "bad.csv"
     bad.write_text("name,rul\na,1\n")
-    with pytest.raises(ConfigError, match="expected a header 'run,actual_rul_s'"):
+    with pytest.raises(ConfigError, match="column 'name' is not one of run, actual_rul_s"):
         evaluate.read_truth(bad)
     bad.write_text("run,actual_rul_s\na,x\n")
     with pytest.raises(ConfigError, match="line 2: actual_rul_s 'x' is not a number"):

@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "evaluate a trained model on real records (window and record accuracy, confusion matrix)"
+HELP = ("evaluate a trained model on real records (window and record accuracy, confusion matrix); a RUL model on "
+        "run-to-failure runs (PHM 2012 score, alpha-lambda accuracy)")
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, metavar="MODEL.pt", help="model file written by `faultgen train`")
+    from .evaluate_rul import add_arguments as add_rul_arguments
+
+    add_rul_arguments(p)  # --runs, --truth, --per-run: a model of `faultgen train --task rul`
     add_record_arguments(p)
     p.add_argument("--stride", type=int, default=None, help="samples between windows (default: the model's window)")
     p.add_argument("--by-speed", action="store_true",
@@ -62,6 +66,11 @@ def record_arguments(args: argparse.Namespace) -> tuple[str | None, list | None]
 
 
 def run(args: argparse.Namespace) -> int:
+    from . import evaluate_rul
+
+    if evaluate_rul.is_rul(args):  # a model of `faultgen train --task rul`: scored on run-to-failure runs
+        return evaluate_rul.run(args)
+    evaluate_rul.refuse_rul_options(args)
     from ..errors import ConfigError
     from ..realdata.cwru import default_dir
 

@@ -8,51 +8,85 @@ ahead scores what it cannot know).
   :mod:`generator.life.baselines`); the estimate at a cut is the last value of ``predict`` on the run up
   to the cut.
 * Runs already cut (a truth file with columns ``run,actual_rul_s``): the estimate is the last value of
-  ``predict`` on the whole run, scored against the file's RUL.
+  ``predict`` on the whole run, scored against the file's RUL; the true RUL at an earlier snapshot is
+  that RUL plus the time from the snapshot to the run's last one.
 
-Reported: the PHM 2012 score and MAPE over all estimates, the alpha-lambda accuracy (Saxena et al. 2010)
-of each run's per-snapshot predictions, averaged over runs, and the monotonicity of a health indicator
-(default: the RMS of each snapshot over both channels).
+Reported (:func:`evaluate`): the PHM 2012 score (each cut's percent error and accuracy A_i, their mean)
+and MAPE over all estimates; the alpha-lambda accuracy (Saxena et al. 2010) of each run's per-snapshot
+predictions and the fraction of snapshots inside the alpha cone, averaged over runs; the monotonicity of a
+health indicator (default: the RMS of each snapshot over both channels) and, on complete runs, its
+trendability across runs (Coble & Hines 2009) and per run its correlation with time (Javed et al. 2015).
+
+:func:`load_inputs` and :func:`evaluate_model` are what ``faultgen evaluate`` runs for a model file of
+``faultgen train --task rul`` and what ``benchmarks/rul_pronostia.py`` prints: the model's scores beside the
+best constant-RUL and the best RUL-proportional-to-age predictors of the same cuts
+(:mod:`generator.life.baselines`, tuned on the answers), each scored by :func:`evaluate` too;
+:func:`format_rul_evaluation` is the text the command prints.
 """
 
 from __future__ import annotations
 
 import csv
-from dataclasses import replace
+import hashlib
+import math
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from ..errors import ConfigError
-from . import features, metrics
-from .baselines import CUT_FRACTIONS, cuts
+from . import baselines, features, metrics
+from .baselines import CUT_FRACTIONS, Cut, cuts
 from .runs import Run
 
 Predictor = Callable[[Run], np.ndarray]
+LAMBDAS: tuple[float, ...] = (0.25, 0.5, 0.75)
+TRUTH_COLUMNS = ("run", "actual_rul_s")
 
 
 def read_truth(path: str | Path) -> dict[str, float]:
-    """``{run id: actual RUL s}`` from a CSV file with a header ``run,actual_rul_s``."""
+    """``{run id: actual RUL s}`` from a CSV file with a header ``run,actual_rul_s`` (the RUL at each run's
+    last snapshot, > 0); every fault is one :class:`ConfigError` naming the file, and the line or column."""
     path = Path(path)
     try:
-        rows = list(csv.DictReader(path.read_text(encoding="utf-8-sig").splitlines()))
+        text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read ({type(exc).__name__})") from None
-    if not rows or set(rows[0]) != {"run", "actual_rul_s"}:
-        raise ConfigError(f"{path}: expected a header 'run,actual_rul_s' and one row per run")
+        raise ConfigError(f"--truth {path}: cannot read ({type(exc).__name__})") from None
+    reader = csv.DictReader(text.splitlines())
+    header = [(h or "").strip() for h in (reader.fieldnames or [])]
+    if not header:
+        raise ConfigError(f"--truth {path}: empty; expected a header 'run,actual_rul_s' and one row per run")
+    for name in header:
+        if name not in TRUTH_COLUMNS:
+            raise ConfigError(f"--truth {path}: column {name!r} is not one of run, actual_rul_s")
+    for name in TRUTH_COLUMNS:
+        if name not in header:
+            raise ConfigError(f"--truth {path}: no column {name!r} (the header is 'run,actual_rul_s')")
+    if len(set(header)) != len(header):
+        raise ConfigError(f"--truth {path}: a column named twice in the header {','.join(header)}")
+    reader.fieldnames = header
     out: dict[str, float] = {}
-    for i, row in enumerate(rows, start=2):
+    for row in reader:
+        line = reader.line_num
+        if None in row:
+            raise ConfigError(f"--truth {path}: line {line}: more fields than the header's two")
         run = (row["run"] or "").strip()
+        value = (row["actual_rul_s"] or "").strip()
+        if not run:
+            raise ConfigError(f"--truth {path}: line {line}: no run name")
         try:
-            rul = float(row["actual_rul_s"])
-        except (TypeError, ValueError):
-            raise ConfigError(f"{path}: line {i}: actual_rul_s {row['actual_rul_s']!r} is not a number") from None
-        if not run or not rul > 0:
-            raise ConfigError(f"{path}: line {i}: needs a run name and an actual_rul_s > 0")
+            rul = float(value)
+        except ValueError:
+            raise ConfigError(f"--truth {path}: line {line}: actual_rul_s {value!r} is not a number") from None
+        if not (math.isfinite(rul) and rul > 0):
+            raise ConfigError(f"--truth {path}: line {line}: actual_rul_s {value} of run {run} must be a finite "
+                              "number of seconds > 0 (the RUL at the run's last snapshot)")
         if run in out:
-            raise ConfigError(f"{path}: line {i}: run {run} listed twice")
+            raise ConfigError(f"--truth {path}: line {line}: run {run} listed twice")
         out[run] = rul
+    if not out:
+        raise ConfigError(f"--truth {path}: no row (one per run: run,actual_rul_s)")
     return out
 
 
@@ -73,18 +107,44 @@ def rms_indicator(run: Run) -> np.ndarray:
     return features.rms(run.acc.reshape(run.n_snapshots, -1))
 
 
-def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | None = None,
-             fractions: Sequence[float] = CUT_FRACTIONS, alpha: float = 0.2,
-             health_indicator: Callable[[Run], np.ndarray] = rms_indicator) -> dict:
-    """Score ``predict`` on ``runs`` (see the module docstring): ``{"phm2012_score", "mape",
-    "alpha_lambda_accuracy", "hi_monotonicity", "runs": [per-run rows]}``."""
+def check_runs(runs: Sequence[Run], truth: dict[str, float] | None) -> None:
+    """Refuse what cannot be scored: no run, a run the truth file lacks, a complete run of one snapshot
+    (its life, the last snapshot's time plus the interval, is unknown)."""
     if not runs:
         raise ConfigError("no run to evaluate")
     if truth is not None:
         missing = [r.run_id for r in runs if r.run_id not in truth]
         if missing:
-            raise ConfigError(f"truth file has no actual_rul_s for run {missing[0]}")
-    act, est, rows, al, hi = [], [], [], [], []
+            raise ConfigError(f"truth file has no actual_rul_s for run {missing[0]}"
+                              + (f" (nor for {len(missing) - 1} other)" if len(missing) > 1 else ""))
+    else:
+        short = [r.run_id for r in runs if r.n_snapshots < 2]
+        if short:
+            raise ConfigError(f"run {short[0]}: one snapshot; a complete run needs two or more (its life is the "
+                              "last snapshot's time plus the interval), or give --truth for runs already cut")
+
+
+def scored_cuts(runs: Sequence[Run], truth: dict[str, float] | None = None,
+                fractions: Sequence[float] = CUT_FRACTIONS) -> list[Cut]:
+    """The cuts scored: the protocol's (no truth), or one per run at its last snapshot with the truth's RUL."""
+    if truth is None:
+        return baselines.all_cuts(runs, fractions)
+    return [Cut(r.run_id, float("nan"), r.n_snapshots - 1, float(r.t_s[-1]), truth[r.run_id]) for r in runs]
+
+
+def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | None = None,
+             fractions: Sequence[float] = CUT_FRACTIONS, alpha: float = 0.2,
+             health_indicator: Callable[[Run], np.ndarray] | None = rms_indicator,
+             lambdas: Sequence[float] = LAMBDAS) -> dict:
+    """Score ``predict`` on ``runs`` (see the module docstring).
+
+    Returns ``{"phm2012_score", "mape", "alpha_lambda_accuracy", "alpha_accuracy", "hi_monotonicity",
+    "hi_trendability", "runs": [one row per cut: run, cut_fraction, t_cut_s, actual_rul_s, predicted_rul_s,
+    percent_error, accuracy], "per_run": [one row per run], "series": {run: t_s, true_rul_s,
+    predicted_rul_s, health_indicator at every snapshot}}``.  ``health_indicator=None``: no indicator (its
+    entries None)."""
+    check_runs(runs, truth)
+    act, est, rows, per_run, series = [], [], [], [], {}
     for run in runs:
         full = _predictions(predict, run)
         if truth is None:
@@ -92,7 +152,7 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
             for c in cuts(run, fractions):
                 p = _predictions(predict, _prefix(run, c.index))[-1]
                 act.append(c.actual_rul_s)
-                est.append(p)
+                est.append(float(p))
                 rows.append({"run": run.run_id, "cut_fraction": c.fraction, "t_cut_s": c.t_cut_s,
                              "actual_rul_s": c.actual_rul_s, "predicted_rul_s": float(p)})
         else:
@@ -101,13 +161,212 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
             est.append(float(full[-1]))
             rows.append({"run": run.run_id, "cut_fraction": None, "t_cut_s": float(run.t_s[-1]),
                          "actual_rul_s": truth[run.run_id], "predicted_rul_s": float(full[-1])})
-        al.append(metrics.alpha_lambda(run.t_s, true_rul, full, alpha=alpha,
-                                       t_eol=float(run.t_s[-1] + true_rul[-1]))["accuracy"])
-        hi.append(np.asarray(health_indicator(run), dtype=np.float64))
+        t_eol = float(run.t_s[-1] + true_rul[-1])
+        al = metrics.alpha_lambda(run.t_s, true_rul, full, alpha=alpha, lambdas=lambdas, t_eol=t_eol)
+        hi = None if health_indicator is None else np.asarray(health_indicator(run), dtype=np.float64).ravel()
+        if hi is not None and hi.shape != (run.n_snapshots,):
+            raise ConfigError(f"{run.run_id}: the health indicator must give one value per snapshot "
+                              f"({run.n_snapshots}), got {hi.size}")
+        hi_ok = hi is not None and hi.size >= 2 and bool(np.all(np.isfinite(hi)))
+        per_run.append({"run": run.run_id, "snapshots": run.n_snapshots, "t_last_s": float(run.t_s[-1]),
+                        "t_eol_s": t_eol, "alpha_lambda_accuracy": al["accuracy"],
+                        "alpha_lambda_passed": al["passed"], "t_lambda_s": al["t_lambda_s"],
+                        "alpha_accuracy": metrics.alpha_accuracy(true_rul, full, alpha),
+                        "hi_monotonicity": metrics.monotonicity(hi) if hi_ok else None,
+                        "hi_time_correlation": metrics.time_correlation(hi, run.t_s) if hi_ok else None})
+        series[run.run_id] = {"t_s": run.t_s.tolist(), "true_rul_s": true_rul.tolist(),
+                              "predicted_rul_s": full.tolist(),
+                              "health_indicator": None if hi is None else hi.tolist()}
     act_a, est_a = np.array(act), np.array(est)
     acc = metrics.phm2012_accuracy(act_a, est_a)
-    for row, a in zip(rows, acc):
+    er = metrics.percent_error(act_a, est_a)
+    for row, a, e in zip(rows, acc, er):
+        row["percent_error"] = float(e)
         row["accuracy"] = float(a)
+    for pr in per_run:
+        mine = [i for i, row in enumerate(rows) if row["run"] == pr["run"]]
+        pr["cuts"] = len(mine)
+        pr["phm2012_score"] = float(np.mean(acc[mine]))
+        pr["mape"] = float(np.mean(np.abs(er[mine])))
+    his = [np.asarray(series[pr["run"]]["health_indicator"]) for pr in per_run if pr["hi_monotonicity"] is not None]
     return {"phm2012_score": float(np.mean(acc)), "mape": metrics.mape(act_a, est_a),
-            "alpha_lambda_accuracy": float(np.mean(al)), "hi_monotonicity": metrics.monotonicity(hi),
-            "runs": rows}
+            "alpha_lambda_accuracy": float(np.mean([p["alpha_lambda_accuracy"] for p in per_run])),
+            "alpha_accuracy": float(np.mean([p["alpha_accuracy"] for p in per_run])),
+            "hi_monotonicity": metrics.monotonicity(his) if his else None,
+            "hi_trendability": metrics.trendability(his) if truth is None and len(his) >= 2 else None,
+            "alpha": float(alpha), "lambdas": [float(x) for x in lambdas],
+            "cut_fractions": None if truth is not None else [float(f) for f in fractions],
+            "runs": rows, "per_run": per_run, "series": series}
+
+
+# ---------------------------------------------------------------------------------------------------------
+# a model file of `faultgen train --task rul`, scored beside the bars
+
+
+def model_task(path: str | Path) -> str | None:
+    """``"rul"`` when ``path`` is a model file of ``faultgen train --task rul``, else None (a fault
+    classifier, or a file that is none: its reader says why)."""
+    from .model import TASK
+
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        import torch
+
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:  # a foreign or damaged file: the fault classifier's reader names it as today
+        return None
+    return TASK if isinstance(ckpt, dict) and ckpt.get("task") == TASK else None
+
+
+@dataclass(frozen=True)
+class RulInputs:
+    """What :func:`evaluate_model` scores: a loaded RUL model, the runs, the truth (None: complete runs)
+    and where they came from."""
+
+    model: Any
+    runs: list[Run]
+    truth: dict[str, float] | None
+    model_path: str
+    runs_dir: str
+    truth_path: str | None
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def load_inputs(model_path: str | Path, runs_dir: str | Path, truth_path: str | Path | None = None,
+                warn: Callable[[str], None] | None = None) -> RulInputs:
+    """The model (:meth:`generator.life.model.RulModel.load`), every run of ``runs_dir``
+    (:func:`generator.life.runs.read_runs`) and the truth file (:func:`read_truth`), checked against each
+    other (:func:`check_runs`; rows of the truth file naming no run of the folder are left out, with one
+    ``warn`` line)."""
+    from .model import RulModel
+    from .runs import read_runs
+
+    model = RulModel.load(model_path)
+    runs = read_runs(runs_dir)
+    truth = read_truth(truth_path) if truth_path is not None else None
+    if truth is not None:
+        missing = [r.run_id for r in runs if r.run_id not in truth]
+        if missing:
+            raise ConfigError(f"--truth {truth_path}: no actual_rul_s for run {missing[0]} of {runs_dir}"
+                              + (f" (nor for {len(missing) - 1} other)" if len(missing) > 1 else ""))
+    check_runs(runs, truth)
+    if truth is not None:
+        extra = sorted(set(truth) - {r.run_id for r in runs})
+        if extra:
+            from ..errors import warn as user_warning
+
+            (warn or user_warning)(f"--truth {truth_path}: no run of {runs_dir} for "
+                                   f"{', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}; left out")
+            truth = {k: v for k, v in truth.items() if k not in extra}
+    return RulInputs(model, runs, truth, str(model_path), str(runs_dir),
+                     None if truth_path is None else str(truth_path))
+
+
+def evaluate_model(inputs: RulInputs, fractions: Sequence[float] = CUT_FRACTIONS, alpha: float = 0.2,
+                   lambdas: Sequence[float] = LAMBDAS) -> dict:
+    """The model's :func:`evaluate` (its own health indicator) and the bars of the same cuts: the best
+    constant RUL and the best ``RUL = k x age`` (:func:`generator.life.baselines.best_constant`,
+    :func:`~generator.life.baselines.best_proportional`, tuned on the answers), each also scored by
+    :func:`evaluate`.  What ``faultgen evaluate --model RUL.pt --json`` writes."""
+    m, runs, truth = inputs.model, inputs.runs, inputs.truth
+    res = evaluate(runs, m.predict, truth=truth, fractions=fractions, alpha=alpha,
+                   health_indicator=m.health_indicator, lambdas=lambdas)
+    cut_list = scored_cuts(runs, truth, fractions)
+    c, c_score = baselines.best_constant(cut_list)
+    k, k_score = baselines.best_proportional(cut_list)
+    bars = {}
+    for name, predict in (("best_constant", lambda r: np.full(r.n_snapshots, c)),
+                          ("best_proportional", lambda r: k * r.t_s)):
+        bars[name] = evaluate(runs, predict, truth=truth, fractions=fractions, alpha=alpha, health_indicator=None,
+                              lambdas=lambdas)
+    ckpt = getattr(m, "ckpt", None)
+    out = {"model": inputs.model_path, "model_sha256": _sha256(Path(inputs.model_path)),
+           "model_lives": ckpt.get("lives") if isinstance(ckpt, dict) else None,
+           "runs_dir": inputs.runs_dir, "truth": inputs.truth_path, "runs": len(runs), "cuts": len(cut_list),
+           "cut_fractions": res["cut_fractions"], "alpha": res["alpha"], "lambdas": res["lambdas"]}
+    for key in ("phm2012_score", "mape", "alpha_lambda_accuracy", "alpha_accuracy", "hi_monotonicity",
+                "hi_trendability"):
+        out[key] = res[key]
+    out.update({"best_constant_rul_s": c, "best_constant_phm2012_score": c_score,
+                "best_constant_mape": bars["best_constant"]["mape"],
+                "best_constant_alpha_lambda_accuracy": bars["best_constant"]["alpha_lambda_accuracy"],
+                "best_constant_alpha_accuracy": bars["best_constant"]["alpha_accuracy"],
+                "best_proportional_k": k, "best_proportional_phm2012_score": k_score,
+                "best_proportional_mape": bars["best_proportional"]["mape"],
+                "best_proportional_alpha_lambda_accuracy": bars["best_proportional"]["alpha_lambda_accuracy"],
+                "best_proportional_alpha_accuracy": bars["best_proportional"]["alpha_accuracy"]})
+    out["beats_best_constant"] = out["phm2012_score"] > c_score
+    out["beats_best_proportional"] = out["phm2012_score"] > k_score
+    out["rows"] = res["runs"]
+    out["per_run"] = res["per_run"]
+    out["series"] = res["series"]
+    return out
+
+
+def _f(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def format_rul_evaluation(result: dict, per_run: bool = False) -> str:
+    """The text ``faultgen evaluate`` prints for a RUL model: the scores beside the bars, the health
+    indicator's, one line per run; with ``per_run`` also every cut and each run's alpha-lambda points."""
+    r = result
+    lives = f" ({r['model_lives']} simulated lives)" if r.get("model_lives") is not None else ""
+    if r["truth"] is None:
+        fr = r["cut_fractions"]
+        how = (f"each cut at {', '.join(f'{f:g}' for f in fr)} of its life" if len(fr) <= 4 else
+               f"each cut at {fr[0]:g}, {fr[1]:g}, ..., {fr[-1]:g} of its life")
+    else:
+        how = f"each already cut, its RUL at the last snapshot from {r['truth']}"
+    lam = " ".join(f"{x:g}" for x in r["lambdas"])
+    out = [f"RUL model {r['model']}{lives} on {r['runs']} run(s) of {r['runs_dir']}, {how}: {r['cuts']} cut(s)",
+           "",
+           f"{'':28s} {'PHM 2012 score':>14s} {'MAPE (%)':>9s} {'alpha-lambda':>12s} {'in cone':>8s}",
+           f"{'model':28s} {r['phm2012_score']:14.4f} {r['mape']:9.2f} {r['alpha_lambda_accuracy']:12.4f} "
+           f"{r['alpha_accuracy']:8.4f}"]
+    for label, key in ((f"best constant {r['best_constant_rul_s']:.0f} s", "best_constant"),
+                       (f"best {r['best_proportional_k']:.4g} x age", "best_proportional")):
+        out.append(f"{label:28s} {r[key + '_phm2012_score']:14.4f} {r[key + '_mape']:9.2f} "
+                   f"{r[key + '_alpha_lambda_accuracy']:12.4f} {r[key + '_alpha_accuracy']:8.4f}")
+    beats = ("beats both bars" if r["beats_best_constant"] and r["beats_best_proportional"] else
+             "beats the best constant only" if r["beats_best_constant"] else
+             "beats the best proportional only" if r["beats_best_proportional"] else "beats neither bar")
+    out += [f"(the bars are tuned on the answers of these cuts; the model {beats}; alpha {r['alpha']:g} at "
+            f"lambda {lam}; in cone: the fraction of every snapshot's prediction within 1 +- alpha of the true RUL)",
+            f"health indicator: monotonicity {_f(r['hi_monotonicity'], '.4f')}, trendability "
+            f"{_f(r['hi_trendability'], '.4f')}" + (" (complete runs only)" if r["truth"] is not None else ""),
+            "",
+            f"{'run':14s} {'snapshots':>9s} {'EoL (s)':>9s} {'cuts':>4s} {'PHM 2012':>8s} {'MAPE (%)':>9s} "
+            f"{'alpha-lambda':>12s} {'in cone':>7s} {'HI mono':>7s} {'|corr(HI,t)|':>12s}"]
+    for p in r["per_run"]:
+        passed = "".join("+" if x else "-" for x in p["alpha_lambda_passed"])
+        out.append(f"{p['run']:14s} {p['snapshots']:9d} {p['t_eol_s']:9.0f} {p['cuts']:4d} "
+                   f"{p['phm2012_score']:8.4f} {p['mape']:9.2f} {p['alpha_lambda_accuracy']:6.4f} {passed:>5s} "
+                   f"{p['alpha_accuracy']:7.4f} {_f(p['hi_monotonicity'], '7.4f'):>7s} "
+                   f"{_f(p['hi_time_correlation'], '12.4f'):>12s}")
+    if per_run:
+        out += ["", f"{'run':14s} {'cut':>4s} {'t_cut (s)':>9s} {'actual RUL (s)':>14s} {'predicted (s)':>13s} "
+                    f"{'Er (%)':>8s} {'A':>6s}"]
+        for row in r["rows"]:
+            cut = "-" if row["cut_fraction"] is None else f"{row['cut_fraction']:.1f}"
+            out.append(f"{row['run']:14s} {cut:>4s} {row['t_cut_s']:9.0f} {row['actual_rul_s']:14.0f} "
+                       f"{row['predicted_rul_s']:13.0f} {row['percent_error']:8.1f} {row['accuracy']:6.4f}")
+        out += ["", f"{'run':14s} {'lambda':>6s} {'t_lambda (s)':>12s} {'true RUL (s)':>12s} {'predicted (s)':>13s} "
+                    f"{'in cone':>7s}"]
+        for p in r["per_run"]:
+            s = r["series"][p["run"]]
+            t = np.asarray(s["t_s"])
+            for lam_v, t_lam, ok in zip(r["lambdas"], p["t_lambda_s"], p["alpha_lambda_passed"]):
+                i = max(int(np.searchsorted(t, t_lam, side="right")) - 1, 0)
+                out.append(f"{p['run']:14s} {lam_v:6g} {t_lam:12.0f} {s['true_rul_s'][i]:12.0f} "
+                           f"{s['predicted_rul_s'][i]:13.0f} {'yes' if ok else 'no':>7s}")
+    return "\n".join(out)
