@@ -43,8 +43,9 @@ def draw_run(ax_hi, ax_rul, result: dict, run_id: str) -> None:
                 ms=3.5, color="tab:red", mfc="white", label="scored estimate")
     for lam, t_lam, ok in zip(result["lambdas"], p["t_lambda_s"], p["alpha_lambda_passed"]):
         ax_rul.axvline(t_lam / H, color="tab:green" if ok else "tab:gray", ls=":", lw=0.9)
-        ax_rul.annotate(f"{lam:g}{' ok' if ok else ''}", (t_lam / H, 1.0), xycoords=("data", "axes fraction"),
-                        fontsize=7, ha="center", va="bottom")
+        ax_rul.annotate(f"$\\lambda$ {lam:g}{' in' if ok else ''}", (t_lam / H, 0.98),
+                        xycoords=("data", "axes fraction"), fontsize=7, ha="right", va="top", rotation=90,
+                        color="tab:green" if ok else "tab:gray")
     top = float(r_true[0]) * (1 + alpha)
     finite = pred[np.isfinite(pred)]
     if finite.size:
