@@ -61,7 +61,8 @@ def main(argv=None) -> int:
               f"{row['predicted_rul_s']:.0f} | {row['accuracy']:.4f} |")
     for p in sorted(out["per_run"], key=lambda p: p["run"]):
         print(f"{p['run']}.phm2012_score={p['phm2012_score']:.4f}")
-        print(f"{p['run']}.alpha_lambda_accuracy={p['alpha_lambda_accuracy']:.4f}")
+        al = p["alpha_lambda_accuracy"]
+        print(f"{p['run']}.alpha_lambda_accuracy={'none' if al is None else format(al, '.4f')}")
     if args.json:
         from generator.io.atomic import write_json
 

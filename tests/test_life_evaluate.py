@@ -84,6 +84,12 @@ def test_truth_file(tmp_path):
     late = evaluate.evaluate(runs, lambda r: np.full(r.n_snapshots, truth[r.run_id] * 1.05), truth=truth)
     assert late["phm2012_score"] == pytest.approx(0.5)
     assert [row["percent_error"] for row in late["runs"]] == pytest.approx([-5.0] * 3)
+    # cut at a third of its life: the lambdas 0.5 and 0.75 come after its last snapshot and are not scored
+    far = evaluate.evaluate(runs[:1], lambda r: 1000.0 + r.t_s[-1] - r.t_s, truth={"a": 1000.0})
+    assert far["per_run"][0]["t_lambda_s"] == pytest.approx([372.5, 745.0, 1117.5])
+    assert far["per_run"][0]["alpha_lambda_passed"] == [True, None, None] and far["alpha_lambda_accuracy"] == 1.0
+    early = evaluate.evaluate(runs[:1], lambda r: np.full(r.n_snapshots, 10.0), truth={"a": 1000.0})
+    assert early["per_run"][0]["alpha_lambda_passed"] == [False, None, None] and early["alpha_lambda_accuracy"] == 0.0
     (tmp_path / "swapped.csv").write_text("actual_rul_s,run\n100,a\n")  # columns in any order, spaces around
     assert evaluate.read_truth(tmp_path / "swapped.csv") == {"a": 100.0}
 
@@ -257,6 +263,9 @@ def test_evaluate_a_rul_model_on_cut_runs_with_a_truth_file(rul_model, runs_dir,
         assert row["predicted_rul_s"] == pytest.approx(float(m.predict(run)[-1]), rel=1e-6)
         # the true RUL before the cut: the file's plus the time to the last snapshot
         assert res["series"][run.run_id]["true_rul_s"][0] == pytest.approx(expected[run.run_id] + run.t_s[-1])
+    # the first run cut at 0.3 of its life: lambda 0.25 scored, 0.5 and 0.75 after the cut; the last at 0.8: all
+    assert [x is None for x in res["per_run"][0]["alpha_lambda_passed"]] == [False, True, True]
+    assert None not in res["per_run"][2]["alpha_lambda_passed"]
     assert sorted(p.name for p in figs.iterdir()) == ["Bearing1_1.png", "Bearing2_1.png", "Bearing3_1.png"]
     assert all(p.read_bytes()[:8] == PNG for p in figs.iterdir())
     assert "Er (%)" in text and "t_lambda (s)" in text and "(complete runs only)" in text

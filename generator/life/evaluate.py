@@ -13,7 +13,8 @@ ahead scores what it cannot know).
 
 Reported (:func:`evaluate`): the PHM 2012 score (each cut's percent error and accuracy A_i, their mean)
 and MAPE over all estimates; the alpha-lambda accuracy (Saxena et al. 2010) of each run's per-snapshot
-predictions and the fraction of snapshots inside the alpha cone, averaged over runs; the monotonicity of a
+predictions (on a cut run, only the lambdas whose time is not after its last snapshot) and the fraction of
+snapshots inside the alpha cone, averaged over runs; the monotonicity of a
 health indicator (default: the RMS of each snapshot over both channels) and, on complete runs, its
 trendability across runs (Coble & Hines 2009) and per run its correlation with time (Javed et al. 2015).
 
@@ -132,6 +133,12 @@ def scored_cuts(runs: Sequence[Run], truth: dict[str, float] | None = None,
     return [Cut(r.run_id, float("nan"), r.n_snapshots - 1, float(r.t_s[-1]), truth[r.run_id]) for r in runs]
 
 
+def _mean(values) -> float | None:
+    """The mean of the values that are not None (None when none is)."""
+    kept = [v for v in values if v is not None]
+    return float(np.mean(kept)) if kept else None
+
+
 def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | None = None,
              fractions: Sequence[float] = CUT_FRACTIONS, alpha: float = 0.2,
              health_indicator: Callable[[Run], np.ndarray] | None = rms_indicator,
@@ -162,7 +169,13 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
             rows.append({"run": run.run_id, "cut_fraction": None, "t_cut_s": float(run.t_s[-1]),
                          "actual_rul_s": truth[run.run_id], "predicted_rul_s": float(full[-1])})
         t_eol = float(run.t_s[-1] + true_rul[-1])
-        al = metrics.alpha_lambda(run.t_s, true_rul, full, alpha=alpha, lambdas=lambdas, t_eol=t_eol)
+        # a lambda whose time lies after a cut run's last snapshot has no prediction: not scored
+        t_p = float(run.t_s[0])
+        t_lam = [t_p + float(lam) * (t_eol - t_p) for lam in lambdas]
+        seen = [lam for lam, t in zip(lambdas, t_lam) if t <= run.t_s[-1]]
+        al = (metrics.alpha_lambda(run.t_s, true_rul, full, alpha=alpha, lambdas=seen, t_eol=t_eol)
+              if seen else {"passed": [], "accuracy": None})
+        passed = dict(zip(seen, al["passed"]))
         hi = None if health_indicator is None else np.asarray(health_indicator(run), dtype=np.float64).ravel()
         if hi is not None and hi.shape != (run.n_snapshots,):
             raise ConfigError(f"{run.run_id}: the health indicator must give one value per snapshot "
@@ -170,7 +183,7 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
         hi_ok = hi is not None and hi.size >= 2 and bool(np.all(np.isfinite(hi)))
         per_run.append({"run": run.run_id, "snapshots": run.n_snapshots, "t_last_s": float(run.t_s[-1]),
                         "t_eol_s": t_eol, "alpha_lambda_accuracy": al["accuracy"],
-                        "alpha_lambda_passed": al["passed"], "t_lambda_s": al["t_lambda_s"],
+                        "alpha_lambda_passed": [passed.get(lam) for lam in lambdas], "t_lambda_s": t_lam,
                         "alpha_accuracy": metrics.alpha_accuracy(true_rul, full, alpha),
                         "hi_monotonicity": metrics.monotonicity(hi) if hi_ok else None,
                         "hi_time_correlation": metrics.time_correlation(hi, run.t_s) if hi_ok else None})
@@ -190,7 +203,7 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
         pr["mape"] = float(np.mean(np.abs(er[mine])))
     his = [np.asarray(series[pr["run"]]["health_indicator"]) for pr in per_run if pr["hi_monotonicity"] is not None]
     return {"phm2012_score": float(np.mean(acc)), "mape": metrics.mape(act_a, est_a),
-            "alpha_lambda_accuracy": float(np.mean([p["alpha_lambda_accuracy"] for p in per_run])),
+            "alpha_lambda_accuracy": _mean([p["alpha_lambda_accuracy"] for p in per_run]),
             "alpha_accuracy": float(np.mean([p["alpha_accuracy"] for p in per_run])),
             "hi_monotonicity": metrics.monotonicity(his) if his else None,
             "hi_trendability": metrics.trendability(his) if truth is None and len(his) >= 2 else None,
@@ -331,26 +344,27 @@ def format_rul_evaluation(result: dict, per_run: bool = False) -> str:
     out = [f"RUL model {r['model']}{lives} on {r['runs']} run(s) of {r['runs_dir']}, {how}: {r['cuts']} cut(s)",
            "",
            f"{'':28s} {'PHM 2012 score':>14s} {'MAPE (%)':>9s} {'alpha-lambda':>12s} {'in cone':>8s}",
-           f"{'model':28s} {r['phm2012_score']:14.4f} {r['mape']:9.2f} {r['alpha_lambda_accuracy']:12.4f} "
+           f"{'model':28s} {r['phm2012_score']:14.4f} {r['mape']:9.2f} {_f(r['alpha_lambda_accuracy'], '12.4f'):>12s} "
            f"{r['alpha_accuracy']:8.4f}"]
     for label, key in ((f"best constant {r['best_constant_rul_s']:.0f} s", "best_constant"),
                        (f"best {r['best_proportional_k']:.4g} x age", "best_proportional")):
         out.append(f"{label:28s} {r[key + '_phm2012_score']:14.4f} {r[key + '_mape']:9.2f} "
-                   f"{r[key + '_alpha_lambda_accuracy']:12.4f} {r[key + '_alpha_accuracy']:8.4f}")
+                   f"{_f(r[key + '_alpha_lambda_accuracy'], '12.4f'):>12s} {r[key + '_alpha_accuracy']:8.4f}")
     beats = ("beats both bars" if r["beats_best_constant"] and r["beats_best_proportional"] else
              "beats the best constant only" if r["beats_best_constant"] else
              "beats the best proportional only" if r["beats_best_proportional"] else "beats neither bar")
     out += [f"(the bars are tuned on the answers of these cuts; the model {beats}; alpha {r['alpha']:g} at "
-            f"lambda {lam}; in cone: the fraction of every snapshot's prediction within 1 +- alpha of the true RUL)",
+            f"lambda {lam} (per run: + in the cone, - outside, . after a cut run's last snapshot, not scored); in "
+            "cone: the fraction of every snapshot's prediction within 1 +- alpha of the true RUL)",
             f"health indicator: monotonicity {_f(r['hi_monotonicity'], '.4f')}, trendability "
             f"{_f(r['hi_trendability'], '.4f')}" + (" (complete runs only)" if r["truth"] is not None else ""),
             "",
             f"{'run':14s} {'snapshots':>9s} {'EoL (s)':>9s} {'cuts':>4s} {'PHM 2012':>8s} {'MAPE (%)':>9s} "
             f"{'alpha-lambda':>12s} {'in cone':>7s} {'HI mono':>7s} {'|corr(HI,t)|':>12s}"]
     for p in r["per_run"]:
-        passed = "".join("+" if x else "-" for x in p["alpha_lambda_passed"])
+        passed = "".join("." if x is None else "+" if x else "-" for x in p["alpha_lambda_passed"])
         out.append(f"{p['run']:14s} {p['snapshots']:9d} {p['t_eol_s']:9.0f} {p['cuts']:4d} "
-                   f"{p['phm2012_score']:8.4f} {p['mape']:9.2f} {p['alpha_lambda_accuracy']:6.4f} {passed:>5s} "
+                   f"{p['phm2012_score']:8.4f} {p['mape']:9.2f} {_f(p['alpha_lambda_accuracy'], '6.4f'):>6s} {passed:>5s} "
                    f"{p['alpha_accuracy']:7.4f} {_f(p['hi_monotonicity'], '7.4f'):>7s} "
                    f"{_f(p['hi_time_correlation'], '12.4f'):>12s}")
     if per_run:
@@ -366,6 +380,9 @@ def format_rul_evaluation(result: dict, per_run: bool = False) -> str:
             s = r["series"][p["run"]]
             t = np.asarray(s["t_s"])
             for lam_v, t_lam, ok in zip(r["lambdas"], p["t_lambda_s"], p["alpha_lambda_passed"]):
+                if ok is None:
+                    out.append(f"{p['run']:14s} {lam_v:6g} {t_lam:12.0f} {'after the cut: not scored':>42s}")
+                    continue
                 i = max(int(np.searchsorted(t, t_lam, side="right")) - 1, 0)
                 out.append(f"{p['run']:14s} {lam_v:6g} {t_lam:12.0f} {s['true_rul_s'][i]:12.0f} "
                            f"{s['predicted_rul_s'][i]:13.0f} {'yes' if ok else 'no':>7s}")

@@ -42,6 +42,8 @@ def draw_run(ax_hi, ax_rul, result: dict, run_id: str) -> None:
     ax_rul.plot([row["t_cut_s"] / H for row in rows], [row["predicted_rul_s"] / H for row in rows], "o",
                 ms=3.5, color="tab:red", mfc="white", label="scored estimate")
     for lam, t_lam, ok in zip(result["lambdas"], p["t_lambda_s"], p["alpha_lambda_passed"]):
+        if ok is None:  # after a cut run's last snapshot: no prediction
+            continue
         ax_rul.axvline(t_lam / H, color="tab:green" if ok else "tab:gray", ls=":", lw=0.9)
         ax_rul.annotate(f"$\\lambda$ {lam:g}{' in' if ok else ''}", (t_lam / H, 0.98),
                         xycoords=("data", "axes fraction"), fontsize=7, ha="right", va="top", rotation=90,
@@ -54,8 +56,9 @@ def draw_run(ax_hi, ax_rul, result: dict, run_id: str) -> None:
     ax_rul.set_xlim(0, max(t_eol, t[-1]))
     ax_rul.set_xlabel("time (h)")
     ax_rul.set_ylabel("RUL (h)")
+    al = p["alpha_lambda_accuracy"]
     ax_rul.set_title(f"{run_id}: PHM 2012 score {p['phm2012_score']:.3f} ({p['cuts']} cut"
-                     f"{'s' * (p['cuts'] != 1)}), alpha-lambda {p['alpha_lambda_accuracy']:.2f}", fontsize=9)
+                     f"{'s' * (p['cuts'] != 1)})" + ("" if al is None else f", alpha-lambda {al:.2f}"), fontsize=9)
     ax_rul.legend(loc="upper right", fontsize=7)
 
 
