@@ -233,7 +233,10 @@ def test_evaluate_a_rul_model_on_complete_runs(rul_model, runs_dir, tmp_path, ca
     assert res["best_proportional_mape"] == pytest.approx(metrics.mape(act, k * np.array([x.t_cut_s for x in cut_list])))
     assert res["beats_best_constant"] == (res["phm2012_score"] > c_score)
     # printed: the three rows of scores and one line per run; the cuts only with --per-run
-    assert f"{res['phm2012_score']:14.4f}" in text and f"best constant {c:.0f} s" in text
+    lines = text.splitlines()
+    assert next(ln for ln in lines if ln.startswith("model ")).split()[1:3] == [f"{res['phm2012_score']:.4f}",
+                                                                               f"{res['mape']:.2f}"]
+    assert next(ln for ln in lines if ln.startswith(f"best constant {c:.0f} s ")).split()[4] == f"{c_score:.4f}"
     assert "health indicator: monotonicity" in text and "Bearing3_1" in text and "Er (%)" not in text
     assert out_png.read_bytes()[:8] == PNG
 

@@ -30,9 +30,10 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -329,6 +330,18 @@ def _f(v, fmt: str) -> str:
     return "-" if v is None else format(v, fmt)
 
 
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]], first: int = 14) -> list[str]:
+    """Text columns: the first left-aligned in ``first`` characters, the others right-aligned to fit."""
+    widths = [max(len(header[j]), *(len(row[j]) for row in rows)) if rows else len(header[j])
+              for j in range(len(header))]
+    widths[0] = max(widths[0], first)
+
+    def line(cells):
+        return " ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(cells, widths)))
+
+    return [line(header)] + [line(row) for row in rows]
+
+
 def format_rul_evaluation(result: dict, per_run: bool = False) -> str:
     """The text ``faultgen evaluate`` prints for a RUL model: the scores beside the bars, the health
     indicator's, one line per run; with ``per_run`` also every cut and each run's alpha-lambda points."""
@@ -336,54 +349,55 @@ def format_rul_evaluation(result: dict, per_run: bool = False) -> str:
     lives = f" ({r['model_lives']} simulated lives)" if r.get("model_lives") is not None else ""
     if r["truth"] is None:
         fr = r["cut_fractions"]
-        how = (f"each cut at {', '.join(f'{f:g}' for f in fr)} of its life" if len(fr) <= 4 else
-               f"each cut at {fr[0]:g}, {fr[1]:g}, ..., {fr[-1]:g} of its life")
+        listed = ", ".join(f"{f:g}" for f in fr) if len(fr) <= 4 else f"{fr[0]:g}, {fr[1]:g}, ..., {fr[-1]:g}"
+        how = f"each cut at {listed} of its life"
     else:
         how = f"each already cut, its RUL at the last snapshot from {r['truth']}"
-    lam = " ".join(f"{x:g}" for x in r["lambdas"])
-    out = [f"RUL model {r['model']}{lives} on {r['runs']} run(s) of {r['runs_dir']}, {how}: {r['cuts']} cut(s)",
-           "",
-           f"{'':28s} {'PHM 2012 score':>14s} {'MAPE (%)':>9s} {'alpha-lambda':>12s} {'in cone':>8s}",
-           f"{'model':28s} {r['phm2012_score']:14.4f} {r['mape']:9.2f} {_f(r['alpha_lambda_accuracy'], '12.4f'):>12s} "
-           f"{r['alpha_accuracy']:8.4f}"]
+    out = [f"RUL model {r['model']}{lives} on {r['runs']} run(s) of {r['runs_dir']}, {how}: {r['cuts']} cut(s)", ""]
+    scores = [["model", f"{r['phm2012_score']:.4f}", f"{r['mape']:.2f}", _f(r["alpha_lambda_accuracy"], ".4f"),
+               f"{r['alpha_accuracy']:.4f}"]]
     for label, key in ((f"best constant {r['best_constant_rul_s']:.0f} s", "best_constant"),
                        (f"best {r['best_proportional_k']:.4g} x age", "best_proportional")):
-        out.append(f"{label:28s} {r[key + '_phm2012_score']:14.4f} {r[key + '_mape']:9.2f} "
-                   f"{_f(r[key + '_alpha_lambda_accuracy'], '12.4f'):>12s} {r[key + '_alpha_accuracy']:8.4f}")
-    beats = ("beats both bars" if r["beats_best_constant"] and r["beats_best_proportional"] else
-             "beats the best constant only" if r["beats_best_constant"] else
-             "beats the best proportional only" if r["beats_best_proportional"] else "beats neither bar")
-    out += [f"(the bars are tuned on the answers of these cuts; the model {beats}; alpha {r['alpha']:g} at "
-            f"lambda {lam} (per run: + in the cone, - outside, . after a cut run's last snapshot, not scored); in "
-            "cone: the fraction of every snapshot's prediction within 1 +- alpha of the true RUL)",
-            f"health indicator: monotonicity {_f(r['hi_monotonicity'], '.4f')}, trendability "
-            f"{_f(r['hi_trendability'], '.4f')}" + (" (complete runs only)" if r["truth"] is not None else ""),
-            "",
-            f"{'run':14s} {'snapshots':>9s} {'EoL (s)':>9s} {'cuts':>4s} {'PHM 2012':>8s} {'MAPE (%)':>9s} "
-            f"{'alpha-lambda':>12s} {'in cone':>7s} {'HI mono':>7s} {'|corr(HI,t)|':>12s}"]
+        scores.append([label, f"{r[key + '_phm2012_score']:.4f}", f"{r[key + '_mape']:.2f}",
+                       _f(r[key + "_alpha_lambda_accuracy"], ".4f"), f"{r[key + '_alpha_accuracy']:.4f}"])
+    out += _table(["", "PHM 2012 score", "MAPE (%)", "alpha-lambda", "in cone"], scores, first=28)
+    if r["beats_best_constant"] and r["beats_best_proportional"]:
+        beats = "beats both bars"
+    elif r["beats_best_constant"] or r["beats_best_proportional"]:
+        beats = f"beats the best {'constant' if r['beats_best_constant'] else 'proportional'} only"
+    else:
+        beats = "beats neither bar"
+    lam = " ".join(f"{x:g}" for x in r["lambdas"])
+    out.append(f"(the bars are tuned on the answers of these cuts; the model {beats}; alpha {r['alpha']:g} at "
+               f"lambda {lam} (per run: + in the cone, - outside, . after a cut run's last snapshot, not scored); "
+               "in cone: the fraction of every snapshot's prediction within 1 +- alpha of the true RUL)")
+    out.append(f"health indicator: monotonicity {_f(r['hi_monotonicity'], '.4f')}, trendability "
+               f"{_f(r['hi_trendability'], '.4f')}" + (" (complete runs only)" if r["truth"] is not None else ""))
+    out.append("")
+    rows = []
     for p in r["per_run"]:
         passed = "".join("." if x is None else "+" if x else "-" for x in p["alpha_lambda_passed"])
-        out.append(f"{p['run']:14s} {p['snapshots']:9d} {p['t_eol_s']:9.0f} {p['cuts']:4d} "
-                   f"{p['phm2012_score']:8.4f} {p['mape']:9.2f} {_f(p['alpha_lambda_accuracy'], '6.4f'):>6s} {passed:>5s} "
-                   f"{p['alpha_accuracy']:7.4f} {_f(p['hi_monotonicity'], '7.4f'):>7s} "
-                   f"{_f(p['hi_time_correlation'], '12.4f'):>12s}")
+        rows.append([p["run"], str(p["snapshots"]), f"{p['t_eol_s']:.0f}", str(p["cuts"]), f"{p['phm2012_score']:.4f}",
+                     f"{p['mape']:.2f}", f"{_f(p['alpha_lambda_accuracy'], '.4f')} {passed}",
+                     f"{p['alpha_accuracy']:.4f}", _f(p["hi_monotonicity"], ".4f"),
+                     _f(p["hi_time_correlation"], ".4f")])
+    out += _table(["run", "snapshots", "EoL (s)", "cuts", "PHM 2012", "MAPE (%)", "alpha-lambda", "in cone",
+                   "HI mono", "|corr(HI,t)|"], rows)
     if per_run:
-        out += ["", f"{'run':14s} {'cut':>4s} {'t_cut (s)':>9s} {'actual RUL (s)':>14s} {'predicted (s)':>13s} "
-                    f"{'Er (%)':>8s} {'A':>6s}"]
-        for row in r["rows"]:
-            cut = "-" if row["cut_fraction"] is None else f"{row['cut_fraction']:.1f}"
-            out.append(f"{row['run']:14s} {cut:>4s} {row['t_cut_s']:9.0f} {row['actual_rul_s']:14.0f} "
-                       f"{row['predicted_rul_s']:13.0f} {row['percent_error']:8.1f} {row['accuracy']:6.4f}")
-        out += ["", f"{'run':14s} {'lambda':>6s} {'t_lambda (s)':>12s} {'true RUL (s)':>12s} {'predicted (s)':>13s} "
-                    f"{'in cone':>7s}"]
+        rows = [[row["run"], "-" if row["cut_fraction"] is None else f"{row['cut_fraction']:.1f}",
+                 f"{row['t_cut_s']:.0f}", f"{row['actual_rul_s']:.0f}", f"{row['predicted_rul_s']:.0f}",
+                 f"{row['percent_error']:.1f}", f"{row['accuracy']:.4f}"] for row in r["rows"]]
+        out += [""] + _table(["run", "cut", "t_cut (s)", "actual RUL (s)", "predicted (s)", "Er (%)", "A"], rows)
+        rows = []
         for p in r["per_run"]:
             s = r["series"][p["run"]]
             t = np.asarray(s["t_s"])
             for lam_v, t_lam, ok in zip(r["lambdas"], p["t_lambda_s"], p["alpha_lambda_passed"]):
                 if ok is None:
-                    out.append(f"{p['run']:14s} {lam_v:6g} {t_lam:12.0f} {'after the cut: not scored':>42s}")
+                    rows.append([p["run"], f"{lam_v:g}", f"{t_lam:.0f}", "-", "-", "after the cut: not scored"])
                     continue
                 i = max(int(np.searchsorted(t, t_lam, side="right")) - 1, 0)
-                out.append(f"{p['run']:14s} {lam_v:6g} {t_lam:12.0f} {s['true_rul_s'][i]:12.0f} "
-                           f"{s['predicted_rul_s'][i]:13.0f} {'yes' if ok else 'no':>7s}")
+                rows.append([p["run"], f"{lam_v:g}", f"{t_lam:.0f}", f"{s['true_rul_s'][i]:.0f}",
+                             f"{s['predicted_rul_s'][i]:.0f}", "yes" if ok else "no"])
+        out += [""] + _table(["run", "lambda", "t_lambda (s)", "true RUL (s)", "predicted (s)", "in cone"], rows)
     return "\n".join(out)
