@@ -59,7 +59,7 @@ def draw_run(ax_hi, ax_rul, result: dict, run_id: str) -> None:
     al = p["alpha_lambda_accuracy"]
     ax_rul.set_title(f"{run_id}: PHM 2012 score {p['phm2012_score']:.3f} ({p['cuts']} cut"
                      f"{'s' * (p['cuts'] != 1)})" + ("" if al is None else f", alpha-lambda {al:.2f}"), fontsize=9)
-    ax_rul.legend(loc="upper right", fontsize=7)
+    ax_rul.legend(loc="center right", fontsize=7)  # the top holds the lambda labels
 
 
 def run_figure(result: dict, run_id: str):
