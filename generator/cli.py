@@ -132,7 +132,7 @@ def check_outputs(args: argparse.Namespace) -> None:
             continue
         outputs.append((flag, str(value)))
         path = Path(value)
-        if path.is_dir():
+        if path.is_dir() and not (attr == "plot" and getattr(args, "runs", None)):  # a RUL model's figures
             raise ConfigError(f"{flag} {value}: is a folder (give a file name)")
         above = next((p for p in path.parents if p.exists()), None)
         if above is not None and not above.is_dir():

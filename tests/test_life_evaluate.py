@@ -364,3 +364,11 @@ def test_truth_and_output_refusals_write_nothing(rul_model, runs_dir, tmp_path, 
     assert "a file without a suffix" in _one_error(capsys)
     assert main(["evaluate", "--model", m, "--runs", str(tmp_path / "nowhere")]) == 2
     assert "not a folder of runs" in _one_error(capsys)
+
+
+def test_plot_into_an_existing_folder_writes_one_figure_per_run(rul_model, runs_dir, tmp_path, capsys):
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), "--plot", str(figs)]) == 0
+    capsys.readouterr()
+    assert sorted(p.name for p in figs.iterdir()) == sorted(f"{r.run_id}.png" for r in read_runs(runs_dir))
