@@ -372,3 +372,18 @@ def test_plot_into_an_existing_folder_writes_one_figure_per_run(rul_model, runs_
     assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), "--plot", str(figs)]) == 0
     capsys.readouterr()
     assert sorted(p.name for p in figs.iterdir()) == sorted(f"{r.run_id}.png" for r in read_runs(runs_dir))
+
+
+def test_the_python_face_scores_a_rul_model_as_the_command(rul_model, classifier, runs_dir, tmp_path, capsys):
+    import generator
+    from generator.errors import ConfigError
+
+    out_json = tmp_path / "res.json"
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), "--json", str(out_json)]) == 0
+    capsys.readouterr()
+    res = generator.evaluate(rul_model, runs=runs_dir)
+    assert json.loads(json.dumps(res)) == json.loads(out_json.read_text())
+    with pytest.raises(ConfigError, match="not a RUL model"):
+        generator.evaluate(classifier, runs=runs_dir)
+    with pytest.raises(ConfigError, match="index= and cwru="):
+        generator.evaluate(rul_model, runs=runs_dir, cwru=runs_dir)

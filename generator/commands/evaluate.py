@@ -1,6 +1,7 @@
 """``faultgen evaluate --model MODEL.pt (--index INDEX.csv | --cwru DIR) [--records N ...] [--by-speed] [--json FILE]
 [--plot FILE.png] [--per-record] [--signatures] [--abstain-below C] [--temperature T] [--confidence SIGNAL]
-[--record-probability RULE]``."""
+[--record-probability RULE]``; a RUL model: ``faultgen evaluate --model RUL.pt --runs DIR [--truth TRUTH.csv]
+[--json F] [--plot F.png|DIR] [--per-run]`` (:mod:`generator.commands.evaluate_rul`)."""
 
 from __future__ import annotations
 
