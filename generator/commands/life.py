@@ -1,5 +1,5 @@
-"""``faultgen life simulate CONFIG --lives N --out FILE [--first I] [--jobs J] [--seed S] [--set KEY=VALUE]``
-and ``faultgen life likeness --sim FILE [--runs DIR] [--plot P]``: simulated bearing lives, run to failure,
+"""``faultgen life simulate CONFIG --lives N --out DIR|FILE.h5 [--first I] [--jobs J] [--lives-per-shard K]
+[--resume | --overwrite] [--seed S] [--set KEY=VALUE]`` and ``faultgen life likeness --sim FILE [--runs DIR] [--plot P]``: simulated bearing lives, run to failure,
 and their likeness to real run-to-failure records (generator/life/)."""
 
 from __future__ import annotations
@@ -11,14 +11,26 @@ HELP = "simulated bearing lives run to failure (simulate) and their likeness to 
 
 def configure(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="life_command", metavar="ACTION", required=True)
-    s = sub.add_parser("simulate", help="simulate lives of a lives config (configs/pronostia.toml) into one HDF5 file",
-                       description="simulate lives of a lives config into one HDF5 file, published atomically")
+    s = sub.add_parser("simulate", help="simulate lives of a lives config (configs/pronostia.toml) into a corpus "
+                                        "folder of shards (or one HDF5 file)",
+                       description="simulate lives of a lives config into a corpus folder: shards of whole lives "
+                                   "and a manifest, published atomically, resumable (--resume); --out FILE.h5 "
+                                   "writes one HDF5 file instead")
     s.add_argument("config", metavar="CONFIG", help="lives config (TOML: [static], [life], [degradation])")
     s.add_argument("--lives", type=int, required=True, metavar="N", help="number of lives")
     s.add_argument("--first", type=int, default=0, metavar="I",
                    help="index of the first life (default 0): lives I .. I+N-1, the same whichever file holds them")
-    s.add_argument("--out", required=True, metavar="FILE.h5", help="the file to write")
+    s.add_argument("--out", required=True, metavar="DIR|FILE.h5", dest="lives_out",  # args.out: a file only
+                   help="the corpus folder to write (a name ending in .h5: one file of lives instead)")
     s.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes (the lives do not depend on it)")
+    s.add_argument("--lives-per-shard", type=int, default=None, metavar="K",
+                   help="lives in each shard file of a corpus folder (default 8)")
+    again = s.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true",
+                       help="continue the corpus in DIR (the same command): simulate only the shards its manifest "
+                            "does not list with their bytes")
+    again.add_argument("--overwrite", action="store_true", help="replace what DIR holds")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--seed", type=int, default=None, metavar="S", help="the config's seed, replaced")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
                    help="replace a key (life.*, degradation.*, or a [static] simulator key), VALUE in TOML syntax")
@@ -62,12 +74,53 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ConfigError(f"{args.config}: no such config file")
     spec = tj.load_spec(args.config, _overrides(args))
     t0 = time.perf_counter()
+    if not _one_file(args.lives_out):
+        return _simulate_corpus(args, spec, t0)
+    for flag, given in (("--lives-per-shard", args.lives_per_shard is not None), ("--resume", args.resume),
+                        ("--overwrite", args.overwrite)):
+        if given:
+            raise ConfigError(f"{flag}: for a corpus folder; --out {args.lives_out} names one file (give a folder)")
+    from ..cli import check_outputs
+
+    args.out = args.lives_out  # one output file: checked and reported as every command's --out
+    check_outputs(args)
     lives = tj.simulate_lives(spec, range(args.first, args.first + args.lives), jobs=args.jobs)
     tj.write_lives(args.out, spec, lives=lives)
     n = sum(life.acc.shape[0] for life in lives)
     shortest, longest = min(x.life_s for x in lives), max(x.life_s for x in lives)
     print(f"wrote {args.out}: {len(lives)} lives (indices {args.first}..{args.first + args.lives - 1}, seed "
           f"{spec.seed}), {n} snapshots, lives {shortest:.0f}-{longest:.0f} s, {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _one_file(out: str) -> bool:
+    """Whether ``--out`` names one file of lives (a name ending in .h5 or .hdf5, or an existing file)."""
+    from pathlib import Path
+
+    return Path(out).suffix.lower() in (".h5", ".hdf5") or Path(out).is_file()
+
+
+def _simulate_corpus(args: argparse.Namespace, spec, t0: float) -> int:
+    import sys
+    import time
+
+    from ..life import corpus
+
+    res = corpus.simulate_corpus(spec, args.lives_out, args.lives, first=args.first, jobs=args.jobs,
+                                 lives_per_shard=args.lives_per_shard or corpus.DEFAULT_LIVES_PER_SHARD,
+                                 resume=args.resume, overwrite=args.overwrite, progress=not args.quiet)
+    last = args.first + args.lives - 1
+    if res.failed:
+        f = res.failed[0]
+        print(f"faultgen: error: life {f['record_index']} failed ({f['reason']}); {res.shards_done} of "
+              f"{res.shards_planned} shards listed in {args.lives_out}/manifest.json", file=sys.stderr)
+        return 1
+    if res.shards_this_run == 0 and res.complete:
+        print(f"{args.lives_out}: complete already, nothing to do ({res.lives} lives, {res.shards_done} shards checked)")
+        return 0
+    print(f"wrote {args.lives_out}: {res.lives} lives (indices {args.first}..{last}, seed {spec.seed}) in "
+          f"{res.shards_done} shards ({res.shards_this_run} this run, {res.resumed_from} kept), "
+          f"{time.perf_counter() - t0:.1f} s")
     return 0
 
 

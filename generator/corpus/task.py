@@ -123,7 +123,10 @@ def failure_reason(exc: BaseException) -> str:
 
 
 def run_shard(task: ShardTask) -> dict[str, Any]:
-    """Simulate the shard's records and publish ``shard-NNNNN.h5`` atomically; returns metadata only."""
+    """Simulate the shard's records and publish ``shard-NNNNN.h5`` atomically; returns metadata only.  A task
+    of another sweep unit (a shard of lives, :mod:`generator.life.corpus`) runs its own ``run()``."""
+    if hasattr(task, "run"):
+        return task.run()
     startup_s = init_worker()
     from ..io.atomic import is_disk_full
     from ..io.hashing import file_sha256

@@ -198,8 +198,10 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
     """The inputs and targets of every snapshot of the lives in ``paths`` (files of ``write_lives``)."""
     import h5py
 
+    from .corpus import data_files
     from .trajectory import FILE_TYPE
 
+    paths = data_files(paths)  # a corpus folder: its shards, checked against its manifest
     xs, ys, ws, data, specs = [], [], [], [], []
     fs = interval = None
     c_n = exponent = None

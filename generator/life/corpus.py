@@ -1,0 +1,300 @@
+"""A corpus of simulated lives: a folder of shards of whole lives and a ``manifest.json``, as a sweep writes.
+
+``faultgen life simulate CONFIG --out DIR --lives N [--first I] [--lives-per-shard K] [--jobs J]
+[--resume | --overwrite]`` plans lives ``I .. I+N-1`` in shards of ``K`` consecutive lives
+(``shard-00000.h5`` ...).  A shard is a file of :func:`generator.life.trajectory.write_lives` (every snapshot
+of its lives: the signal in g and the columns trajectory, t_s, rul_s, life_s, stage, spall_mm, depth_mm ...),
+so each reader of a lives file reads a shard.  The machinery is the diagnosis sweep's, not a second one:
+
+* each shard is one task of :func:`generator.corpus.backends.workers` (serial, forked, loky or Dask workers),
+  which simulates its lives and publishes the shard atomically and durably (:mod:`generator.io.atomic`:
+  a temporary name, ``fsync``, ``os.replace``, the folder ``fsync``-ed);
+* the driver lists every finished shard (file, life range, lives, bytes, sha256) in the manifest
+  (:class:`generator.io.manifest.ManifestLedger`), rewritten atomically after each shard and a last time with
+  ``"complete": true``; the manifest's ``config`` holds the lives config and the plan (first life, lives,
+  lives per shard), ``config_sha256`` their canonical hash;
+* a folder is written by one process at a time (a flock), is refused when it holds another config, and is
+  resumed (``--resume``) by simulating only the shards its manifest does not list with their bytes;
+  an interrupted run (Ctrl-C, SIGTERM: the driver lists or deletes what its workers published) or a killed
+  one resumes into the same bytes as an uninterrupted run, whatever ``--jobs``.
+
+Lives depend on ``(seed, index)`` alone (:func:`generator.life.trajectory.simulate_life`), a shard on its
+lives, the manifest on the shards: no timing, host or worker count is written anywhere.
+
+:func:`corpus_files` lists a corpus's shard files, each checked against the manifest's size and sha256
+(:func:`generator.io.snapshot.open_corpus`); :func:`data_files` expands folders among lives paths into
+them (what ``faultgen train --task rul --data DIR`` reads).
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..errors import ConfigError, DiskFullError
+from ..io import manifest
+from ..io.atomic import is_disk_full, remove_empty, temp_files
+from ..io.hashing import canonical_json, canonical_sha256, file_sha256
+from .trajectory import LifeSpec
+
+KIND = "lives"
+"""``config["kind"]`` of a lives corpus's manifest (a diagnosis corpus's config has none)."""
+DEFAULT_LIVES_PER_SHARD = 8
+
+
+@dataclass(frozen=True)
+class LifeShardTask:
+    """One shard: lives ``start .. stop-1`` of ``spec``, published as ``out_dir/shard-NNNNN.h5``."""
+
+    out_dir: str
+    index: int
+    start: int
+    stop: int
+    spec: LifeSpec
+
+    def run(self) -> dict[str, Any]:
+        """Simulate the lives and publish the shard; the metadata :meth:`ManifestLedger.add` takes (and the
+        timings :func:`generator.corpus.task.run_shard` returns).  A life that fails (its simulation raised)
+        leaves the shard unpublished, with the life's index and the reason."""
+        import time
+
+        from ..corpus import task as _task
+        from .trajectory import simulate_life, write_lives
+
+        startup_s = _task.init_worker()
+        lives, failed = [], []
+        t0 = time.perf_counter()
+        for i in range(self.start, self.stop):
+            try:
+                lives.append(simulate_life(self.spec, i))
+            except Exception as exc:  # never silent: listed in the manifest with its reason
+                failed.append({"record_index": i, "reason": _task.failure_reason(exc)})
+                break
+            finally:
+                _task._record_done()
+        out = {"index": self.index, "record_start": self.start, "record_stop": self.stop, "failed": failed,
+               "records": len(lives), "sim_s": time.perf_counter() - t0, "startup_s": startup_s, "write_s": 0.0,
+               "published": False, "file": None, "bytes": 0, "sha256": None}
+        if failed:
+            return out
+        path = Path(self.out_dir) / manifest.shard_name(self.index)
+        t1 = time.perf_counter()
+        try:
+            write_lives(path, self.spec, lives=lives)
+        except (OSError, RuntimeError) as exc:  # the temporary file is gone already (atomic_path)
+            if is_disk_full(exc):
+                raise DiskFullError(f"{self.out_dir}: no space left on device") from None
+            raise
+        out.update(published=True, file=path.name, bytes=path.stat().st_size, sha256=file_sha256(path),
+                   write_s=time.perf_counter() - t1)
+        return out
+
+
+def corpus_config(spec: LifeSpec, lives: int, first: int, lives_per_shard: int) -> dict[str, Any]:
+    """What the manifest's ``config`` holds (and ``config_sha256`` hashes): the lives config and the plan."""
+    import json
+
+    return {"kind": KIND, "spec": json.loads(spec.to_json()),
+            "plan": {"first": int(first), "lives": int(lives), "lives_per_shard": int(lives_per_shard)}}
+
+
+def shard_ranges(first: int, lives: int, lives_per_shard: int) -> list[tuple[int, int]]:
+    """(first life, end) of each shard: ``lives_per_shard`` consecutive lives, the last shard the rest."""
+    return [(s, min(s + lives_per_shard, first + lives)) for s in range(first, first + lives, lives_per_shard)]
+
+
+def _acquisition(spec: LifeSpec) -> tuple[float, int]:
+    """(fs_hz, samples per snapshot) of ``spec``'s records, from its first snapshot's config: the simulator
+    checks every static key and value here, so that a bad key is refused before anything is written."""
+    from ..config import build
+    from . import degradation as dg
+    from .trajectory import snapshot_overrides
+
+    speed, load = spec.conditions[0]
+    cfg = build(None, snapshot_overrides(spec, dg.state_of(spec.degradation, 0.0), speed, load, 0))
+    fs = float(cfg.signal.fs_hz)
+    return fs, int(round(cfg.signal.duration_s * fs))
+
+
+@dataclass
+class CorpusResult:
+    out_dir: Path
+    lives_planned: int
+    lives: int  # listed in the manifest, by this run and earlier ones
+    shards_planned: int
+    shards_done: int
+    shards_this_run: int = 0
+    resumed_from: int = 0
+    failed: tuple = ()
+    complete: bool = False
+
+
+def _refuse_existing(out: Path, doc: dict | None, sha: str, resume: bool) -> None:
+    """Without ``--resume`` a folder holding a lives corpus of this config is not continued silently."""
+    if doc is None or resume or doc.get("config_sha256") != sha:
+        return  # a folder of another config: generator.corpus.run's check says so
+    done = len(doc["shards"]) + len(doc.get("empty_shards", []))
+    state = "complete" if doc.get("complete") else f"{done} of {doc.get('shards_planned')} shards"
+    raise ConfigError(f"{out} holds this lives corpus already ({state}); --resume to finish or check it, "
+                      "--overwrite to simulate it again, or choose another --out")
+
+
+def simulate_corpus(spec: LifeSpec, out_dir: str | Path, lives: int, *, first: int = 0,
+                    lives_per_shard: int = DEFAULT_LIVES_PER_SHARD, jobs: int = 1, resume: bool = False,
+                    overwrite: bool = False, backend: str | None = None, progress: bool = False) -> CorpusResult:
+    """Simulate lives ``first .. first+lives-1`` of ``spec`` into the corpus folder ``out_dir`` (module
+    docstring); with ``resume`` only the shards its manifest does not list.  Every refusal is one ConfigError
+    naming the folder or the option, raised before anything is written."""
+    from .._version import __version__
+    from ..corpus.backends import BACKENDS, DEFAULT_BACKEND, workers
+    from ..corpus.run import _check_dir, _dir_lock, _reconcile, _StopSignals
+
+    backend = backend or DEFAULT_BACKEND
+    if resume and overwrite:
+        raise ConfigError("--resume and --overwrite: give one (continue the corpus, or replace it)")
+    for name, value, low in (("--lives", lives, 1), ("--lives-per-shard", lives_per_shard, 1), ("--jobs", jobs, 1),
+                             ("--first", first, 0)):
+        if int(value) < low:
+            raise ConfigError(f"{name} {value}: must be at least {low}")
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out}: exists and is not a folder")
+    config = corpus_config(spec, lives, first, lives_per_shard)
+    cfg_json, sha = canonical_json(config), canonical_sha256(config)
+    if out.is_dir():  # refused early, before the first snapshot's config is built
+        _refuse_existing(out, _check_dir(out, sha, overwrite, cfg_json), sha, resume)
+    fs_hz, length = _acquisition(spec)
+    ranges = shard_ranges(first, lives, lives_per_shard)
+    header = {"name": spec.name, "config_sha256": sha, "config": config, "swept_keys": [], "fs_hz": fs_hz,
+              "length": length, "records_planned": int(lives), "shard_size": int(lives_per_shard),
+              "shards_planned": len(ranges), "skipped": []}
+    created = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with _dir_lock(out):
+            old = _check_dir(out, sha, overwrite, cfg_json)
+            _refuse_existing(out, old, sha, resume)
+            return _run(spec, out, ranges, header, old, jobs, backend, workers, _reconcile, _StopSignals,
+                        __version__, created, progress)
+    except BaseException:
+        remove_empty(created)  # nothing is left of a run that failed before it wrote anything
+        raise
+
+
+def _run(spec, out, ranges, header, old, jobs, backend, workers, reconcile, stop_signals, version, created,
+         progress) -> CorpusResult:
+    book = manifest.ManifestLedger(out, header, version)
+    with warnings.catch_warnings(record=True) as adopted:  # shards to redo: said once the workers run
+        warnings.simplefilter("always")
+        resumed = book.adopt(old) if old else 0  # every listed shard's size and sha256 checked
+    pending = [i for i in range(len(ranges)) if i not in book.shards]
+    result = CorpusResult(out, header["records_planned"], 0, len(ranges), 0, resumed_from=resumed)
+    tasks = (LifeShardTask(str(out.resolve()), i, *ranges[i], spec) for i in pending)
+    stopped = begun = ended = False
+    harvest = None
+    with stop_signals() as signals:
+        stack = ExitStack()
+        try:  # the workers first: until they run, nothing is written
+            map_tasks = stack.enter_context(workers(min(jobs, len(pending)) or 1, backend if pending else "loky"))
+        except BaseException:
+            remove_empty(created)
+            raise
+        for w in adopted:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        try:
+            with stack:
+                for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
+                    path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
+                if old is None:
+                    (out / manifest.MANIFEST).unlink(missing_ok=True)
+                if pending:  # a finished corpus needs no write at all
+                    book.write(complete=False)
+                begun = True
+                harvest = getattr(map_tasks, "harvest", None)
+                from tqdm.auto import tqdm
+
+                done = header["records_planned"] - sum(ranges[i][1] - ranges[i][0] for i in pending)
+                with tqdm(total=header["records_planned"], initial=done, unit="life", desc=spec.name,
+                          disable=not (progress and pending), dynamic_ncols=True, file=sys.stderr) as bar:
+                    for res in map_tasks(tasks) if pending else ():
+                        book.add(res)
+                        if not res["published"]:
+                            stopped = True
+                            break
+                        result.shards_this_run += 1
+                        bar.update(res["record_stop"] - res["record_start"])
+                        book.write(complete=False)  # a shard is many seconds of work: listed at once
+                ended = True
+        except OSError as exc:  # a shard (in a worker) or the manifest (here) did not fit on the disk
+            if isinstance(exc, DiskFullError) or is_disk_full(exc):
+                raise DiskFullError(f"{out}: no space left on device after {len(book.shards)} of {len(ranges)} "
+                                    "shards; free space and rerun the same command with --resume") from None
+            raise
+        finally:
+            signals.hold()  # the workers are stopped: what they published is listed or removed, then the manifest
+            if begun:
+                result.shards_this_run += reconcile(out, book, harvest)
+                result.complete = not stopped and len(book.shards) == len(ranges)
+                try:
+                    book.write(complete=result.complete)
+                except OSError as exc:
+                    if not is_disk_full(exc) or ended:
+                        raise
+    result.shards_done = len(book.shards)
+    result.lives = book.n_records
+    result.failed = tuple(book.failed)
+    return result
+
+
+# ---------------------------------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------------------------------
+
+def is_corpus(path: str | Path) -> bool:
+    """Whether ``path`` is a folder (of lives shards, with or without a manifest)."""
+    return Path(path).is_dir()
+
+
+def corpus_files(path: str | Path, verify: bool = True):
+    """The shard files of the lives corpus folder ``path``, in life order, each checked against the manifest
+    (its size and, with ``verify``, its sha256; :func:`generator.io.snapshot.open_corpus`); a folder of lives
+    files without a manifest (files written one by one) gives its ``*.h5`` files, unchecked.  Refused in one
+    line: a manifest of another kind of corpus, an unfinished corpus, a damaged or missing shard."""
+    return open_lives(path, verify).files
+
+
+def open_lives(path: str | Path, verify: bool = True):
+    """The :class:`generator.io.snapshot.CorpusSnapshot` of a lives corpus folder (see :func:`corpus_files`)."""
+    from ..io.snapshot import open_corpus
+
+    path = Path(path)
+    doc = manifest.read_manifest(path) if path.is_dir() else None
+    if doc is not None:
+        if not isinstance(doc.get("config"), dict) or doc["config"].get("kind") != KIND:
+            raise ConfigError(f"{path / manifest.MANIFEST}: not a corpus of simulated lives (`faultgen life "
+                              "simulate CONFIG --out DIR` writes them; `faultgen sweep` a corpus of records)")
+        note = manifest.incomplete_note(doc)
+        if note:
+            raise ConfigError(f"{path / note}: finish it with the same faultgen life simulate command and --resume")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", manifest.IncompleteCorpusWarning)
+        return open_corpus(path, verify=verify, allow_incomplete=True)
+
+
+def data_files(paths: Sequence[str | Path]) -> list[Path]:
+    """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`);
+    files (and paths that do not exist, for the caller to refuse) as they are."""
+    out: list[Path] = []
+    for p in [paths] if isinstance(paths, (str, Path)) else paths:
+        out.extend(corpus_files(p) if is_corpus(p) else [Path(p)])
+    return out
+
+
+__all__ = ["KIND", "LifeShardTask", "CorpusResult", "simulate_corpus", "corpus_config", "shard_ranges",
+           "corpus_files", "open_lives", "data_files", "is_corpus"]
