@@ -335,7 +335,12 @@ def read_lives(path: str | Path, signals: bool = True) -> dict[str, Any]:
 
 
 def runs_from_file(path: str | Path) -> list[Run]:
-    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects."""
+    """The lives of a :func:`write_lives` file, or of a lives corpus folder (its shards, checked against its
+    manifest: :func:`generator.life.corpus.corpus_files`), as :class:`~generator.life.runs.Run` objects."""
+    if Path(path).is_dir():
+        from .corpus import corpus_files
+
+        return [run for f in corpus_files(path) for run in runs_from_file(f)]
     data = read_lives(path)
     traj = data["labels"]["trajectory"]
     out = []

@@ -1,0 +1,222 @@
+"""Lives as a corpus folder: shards of whole lives and a manifest, the same bytes on one or two workers and
+after an interrupted run resumed, damaged shards refused by the readers and simulated again by --resume."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from generator.errors import ConfigError, DiskFullError
+from generator.io.atomic import temp_files
+from generator.io.hashing import file_sha256
+from generator.life import corpus
+from generator.life import trajectory as tj
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / "configs" / "pronostia.toml"
+# short lives (15-30 snapshots of 10 ms at 12.8 kHz) with PRONOSTIA's bearing and laws
+FAST = {"signal.duration_s": 0.01, "signal.fs_hz": 12800, "model.settle_s": 0.005,
+        "degradation.initiation_life_factor": 0.0005, "degradation.growth_coefficient": 5e-3}
+SETS = [a for k, v in FAST.items() for a in ("--set", f"{k}={v}")]
+LIVES, PER_SHARD = 5, 2
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return tj.load_spec(CONFIG, FAST)
+
+
+@pytest.fixture(scope="module")
+def reference(spec, tmp_path_factory):
+    """A corpus of 5 lives in shards of 2, written serially in one uninterrupted run."""
+    out = tmp_path_factory.mktemp("lives") / "ref"
+    res = corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD, jobs=1)
+    assert res.complete and res.shards_done == 3 and res.lives == LIVES
+    return out
+
+
+def _bytes(folder: Path) -> dict[str, str]:
+    return {p.name: file_sha256(p) for p in sorted(folder.iterdir())}
+
+
+def _cli(*args, env=None, wait=True):
+    e = dict(os.environ, PYTHONPATH=str(ROOT), **(env or {}))
+    cmd = [sys.executable, "-m", "generator", *args]
+    if not wait:
+        return subprocess.Popen(cmd, env=e, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(cmd, env=e, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_manifest_lists_every_shard_with_its_bytes(reference, spec):
+    doc = json.loads((reference / "manifest.json").read_text())
+    assert doc["complete"] is True and doc["records"] == LIVES and doc["shards_planned"] == 3
+    assert doc["config"]["kind"] == "lives"
+    assert doc["config"]["plan"] == {"first": 0, "lives": LIVES, "lives_per_shard": PER_SHARD}
+    assert doc["config"]["spec"] == json.loads(spec.to_json())
+    assert doc["fs_hz"] == 12800.0 and doc["length"] == 128
+    assert [(e["record_start"], e["record_stop"], e["records"]) for e in doc["shards"]] == [(0, 2, 2), (2, 4, 2),
+                                                                                            (4, 5, 1)]
+    for e in doc["shards"]:
+        path = reference / e["file"]
+        assert e["bytes"] == path.stat().st_size and e["sha256"] == file_sha256(path)
+    assert sorted(p.name for p in reference.iterdir()) == ["manifest.json", "shard-00000.h5", "shard-00001.h5",
+                                                           "shard-00002.h5"]
+
+
+def test_shards_hold_whole_lives_as_simulated(reference, spec):
+    life = tj.simulate_life(spec, 3)
+    data = tj.read_lives(reference / "shard-00001.h5")
+    lab = data["labels"]
+    assert sorted(np.unique(lab["trajectory"])) == [2, 3]
+    sel = lab["trajectory"] == 3
+    assert np.array_equal(data["signal"][sel], life.acc)
+    assert np.array_equal(lab["t_s"][sel], life.t_s) and np.array_equal(lab["rul_s"][sel], life.rul_s)
+    assert np.array_equal(lab["stage"][sel], life.stage) and np.array_equal(lab["spall_mm"][sel], life.spall_mm)
+    assert lab["stage"][sel][-1] == 3 and lab["rul_s"][sel][-1] == spec.interval_s
+    runs = tj.runs_from_file(reference)  # the folder read as runs, in life order
+    assert [r.run_id for r in runs] == [f"life{i:05d}" for i in range(LIVES)]
+
+
+def test_two_workers_write_the_same_bytes(reference, spec, tmp_path):
+    out = tmp_path / "two"
+    res = corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD, jobs=2)
+    assert res.complete
+    assert _bytes(out) == _bytes(reference)
+
+
+def test_killed_run_resumes_into_the_same_bytes(reference, tmp_path):
+    out = tmp_path / "killed"
+    held = tmp_path / "held"
+    proc = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", str(LIVES), "--lives-per-shard",
+                str(PER_SHARD), "--quiet", *SETS, env={"FAULTGEN_TEST_HOOK": f"published=shard-00001.h5:wait={held}"},
+                wait=False)
+    deadline = time.monotonic() + 240
+    while not held.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert held.exists(), proc.communicate()
+    proc.send_signal(signal.SIGKILL)  # no clean-up at all: shard 1 published, not listed
+    proc.wait()
+    doc = json.loads((out / "manifest.json").read_text())
+    assert doc["complete"] is False and [e["file"] for e in doc["shards"]] == ["shard-00000.h5"]
+    again = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", str(LIVES), "--lives-per-shard",
+                 str(PER_SHARD), "--quiet", "--resume", *SETS)
+    assert again.returncode == 0, again.stderr
+    assert "2 this run, 1 kept" in again.stdout
+    assert _bytes(out) == _bytes(reference)
+
+
+def test_interrupted_run_lists_what_it_wrote_and_resumes(reference, tmp_path):
+    out = tmp_path / "stopped"
+    args = ["life", "simulate", str(CONFIG), "--out", str(out), "--lives", str(LIVES), "--lives-per-shard",
+            str(PER_SHARD), "--quiet", *SETS]
+    stopped = _cli(*args, env={"FAULTGEN_TEST_HOOK": "published=shard-00001.h5:SIGINT"})
+    assert stopped.returncode == 130 and stopped.stderr.strip() == "faultgen: interrupted"
+    listed = [e["file"] for e in json.loads((out / "manifest.json").read_text())["shards"]]
+    assert sorted(p.name for p in out.iterdir()) == sorted(listed + ["manifest.json"])  # nothing outside it
+    assert not temp_files(out)
+    refused = _cli(*args)
+    assert refused.returncode == 2 and "--resume to finish" in refused.stderr
+    assert len(refused.stderr.strip().splitlines()) == 1
+    done = _cli(*args, "--resume")
+    assert done.returncode == 0, done.stderr
+    assert _bytes(out) == _bytes(reference)
+    rerun = _cli(*args, "--resume")
+    assert rerun.returncode == 0 and "complete already, nothing to do" in rerun.stdout
+    assert _bytes(out) == _bytes(reference)
+
+
+def test_damaged_shard_refused_by_readers_and_simulated_again(reference, spec, tmp_path):
+    out = tmp_path / "damaged"
+    shutil.copytree(reference, out)
+    shard = out / "shard-00001.h5"
+    raw = bytearray(shard.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF  # same size, other bytes
+    shard.write_bytes(bytes(raw))
+    with pytest.raises(ConfigError, match=r"shard-00001\.h5: its bytes differ from the sha256"):
+        corpus.corpus_files(out)
+    train = _cli("train", "--task", "rul", "--data", str(out), "--out", str(tmp_path / "m.pt"), "--set", "steps=2",
+                 "--quiet")
+    assert train.returncode == 2 and "shard-00001.h5" in train.stderr
+    assert len(train.stderr.strip().splitlines()) == 1 and not (tmp_path / "m.pt").exists()
+    with pytest.warns(UserWarning, match=r"shard-00001\.h5: its bytes differ from the manifest's sha256; "
+                                         "simulated again"):
+        res = corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD, resume=True)
+    assert res.shards_this_run == 1 and res.resumed_from == 2
+    assert _bytes(out) == _bytes(reference)
+
+
+def test_train_reads_a_corpus_folder_as_its_shards(reference):
+    from generator.life import model
+
+    opts = model.RulOptions(samples_per_life=8)
+    files = corpus.corpus_files(reference)
+    assert [f.name for f in files] == ["shard-00000.h5", "shard-00001.h5", "shard-00002.h5"]
+    by_folder = model.training_inputs([reference], opts)
+    by_files = model.training_inputs(files, opts)
+    assert by_folder["lives"] == LIVES and np.array_equal(by_folder["x"], by_files["x"])
+    assert [d["sha256"] for d in by_folder["data"]] == [file_sha256(f) for f in files]
+
+
+def test_refusals_write_nothing(reference, spec, tmp_path):
+    out = tmp_path / "new"
+    bad = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", "2", "--set", "bearing.nope=1", *SETS)
+    assert bad.returncode == 2 and "bearing.nope: unknown key" in bad.stderr and not out.exists()
+    with pytest.raises(ConfigError, match="holds a corpus of a different config"):
+        corpus.simulate_corpus(spec, reference, LIVES + 1, lives_per_shard=PER_SHARD, resume=True)
+    with pytest.raises(ConfigError, match="--lives-per-shard 0: must be at least 1"):
+        corpus.simulate_corpus(spec, out, 2, lives_per_shard=0)
+    with pytest.raises(ConfigError, match="--resume and --overwrite: give one"):
+        corpus.simulate_corpus(spec, out, 2, resume=True, overwrite=True)
+    assert not out.exists()
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("x")
+    with pytest.raises(ConfigError, match="is not empty and has no manifest.json"):
+        corpus.simulate_corpus(spec, other, 2)
+    with pytest.raises(ConfigError, match="not a corpus of simulated lives"):
+        doc = json.loads((reference / "manifest.json").read_text())
+        fake = tmp_path / "records"
+        fake.mkdir()
+        doc["config"] = {"name": "a sweep"}
+        (fake / "manifest.json").write_text(json.dumps(doc))
+        corpus.corpus_files(fake)
+
+
+def test_full_disk_lists_the_shards_written(reference, spec, tmp_path, monkeypatch):
+    out = tmp_path / "full"
+    real = tj.write_lives
+
+    def write(path, *a, **k):
+        if Path(path).name == "shard-00001.h5":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(tj, "write_lives", write)
+    with pytest.raises(DiskFullError, match=r"no space left on device after 1 of 3 shards; free space and rerun"):
+        corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD)
+    doc = json.loads((out / "manifest.json").read_text())
+    assert doc["complete"] is False and [e["file"] for e in doc["shards"]] == ["shard-00000.h5"]
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "shard-00000.h5"]
+    monkeypatch.setattr(tj, "write_lives", real)
+    corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD, resume=True)
+    assert _bytes(out) == _bytes(reference)
+
+
+def test_one_file_form_unchanged(spec, tmp_path):
+    out = tmp_path / "lives.h5"
+    r = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", "1", "--first", "3", *SETS)
+    assert r.returncode == 0, r.stderr
+    data = tj.read_lives(out)
+    assert np.array_equal(data["signal"], tj.simulate_life(spec, 3).acc)
+    r = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", "1", "--resume", *SETS)
+    assert r.returncode == 2 and "--resume: for a corpus folder" in r.stderr
