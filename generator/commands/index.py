@@ -1,4 +1,4 @@
-"""``faultgen index DIR --pattern P [--pattern P2 ...] [--label NAME=CLASS ...] [--fs-hz HZ] [--speed-rpm RPM]
+"""``faultgen index DIR --runs [--fs-hz HZ] [--speed-rpm RPM] [--out INDEX.csv]`` and ``faultgen index DIR --pattern P [--pattern P2 ...] [--label NAME=CLASS ...] [--fs-hz HZ] [--speed-rpm RPM]
 [--scale S | --unit U] [--variable NAME] [--channel NAME] [--bearing B] [--group G] [--out INDEX.csv]``: the
 record index of a folder of any rig's files (:func:`generator.realdata.folder.index_folder`)."""
 
@@ -16,7 +16,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                      "variable, an .npz array or an HDF5 attribute named like a rate) is read and written; a rate "
                      "given that disagrees with it is refused.  Files that match no pattern are listed on stderr.")
     p.add_argument("dir", metavar="DIR", help="the folder of records (searched with its sub-folders)")
-    p.add_argument("--pattern", action="append", required=True, metavar="PATTERN",
+    p.add_argument("--runs", action="store_true",
+                   help="DIR holds run-to-failure runs (.npz runs, folders of PRONOSTIA's acc_NNNNN.csv files, or is "
+                        "one such folder): one row per snapshot with its run, unit, time t_s and snapshot number "
+                        "(takes --fs-hz, --speed-rpm, --bearing, --out)")
+    p.add_argument("--pattern", action="append", default=None, metavar="PATTERN",
                    help="file or folder names with fields in braces, e.g. '{label}{severity}_{speed_rpm}.mat' or "
                         "'{label}/{speed_rpm}/*.mat' ({name:REGEX} for a field of your own form, * any name part, "
                         "**/ any folders; without /: the file name in any folder); repeatable, tried in order")
@@ -67,12 +71,17 @@ def run(args: argparse.Namespace) -> int:
     from ..realdata.folder import index_folder
     from ..realdata.index import index_text
 
+    from ..errors import ConfigError
+
+    if args.runs:
+        return _index_runs(args)
+    if not args.pattern:
+        raise ConfigError("--pattern is required (or --runs for a folder of run-to-failure runs)")
     notes: list[str] = []  # printed once the index is written: a refusal stays one line
     earlier = None
     if args.append:
         from pathlib import Path
 
-        from ..errors import ConfigError
         from ..realdata.index import read_index
 
         if not args.out:
@@ -97,6 +106,30 @@ def run(args: argparse.Namespace) -> int:
             counts[r.label] = counts.get(r.label, 0) + 1
         print(f"{len(idx.rows)} record{'s' * (len(idx.rows) != 1)} ({', '.join(f'{k} {v}' for k, v in counts.items())}) -> {args.out}",
               file=sys.stderr)
+    else:
+        sys.stdout.write(index_text(idx))
+    return 0
+
+
+def _index_runs(args: argparse.Namespace) -> int:
+    """``faultgen index DIR --runs``: :func:`generator.realdata.folder.index_runs`."""
+    import sys
+
+    from ..errors import ConfigError
+    from ..realdata.folder import index_runs
+    from ..realdata.index import index_text
+
+    for flag, given in (("--pattern", args.pattern), ("--label", args.label), ("--scale", args.scale),
+                        ("--unit", args.unit), ("--variable", args.variable), ("--channel", args.channel),
+                        ("--group", args.group), ("--append", args.append)):
+        if given:
+            raise ConfigError(f"{flag}: not with --runs (a run's snapshots are listed from its files: give "
+                              "--fs-hz, --speed-rpm, --bearing or --out)")
+    idx = index_runs(args.dir, fs_hz=args.fs_hz, speed_rpm=args.speed_rpm, bearing=args.bearing, out=args.out)
+    if args.out:
+        runs = list(dict.fromkeys(r.extra["run"] for r in idx.rows))
+        print(f"{len(idx.rows)} snapshots of {len(runs)} run{'s' * (len(runs) != 1)} ({', '.join(runs)}) -> "
+              f"{args.out}", file=sys.stderr)
     else:
         sys.stdout.write(index_text(idx))
     return 0

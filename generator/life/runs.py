@@ -72,8 +72,7 @@ class Run:
     @property
     def condition(self) -> tuple[float, float] | None:
         """(speed rpm, radial load N) of a PRONOSTIA run named ``BearingC_N``; None for another name."""
-        m = _RUN_ID.match(self.run_id)
-        return CONDITIONS.get(int(m.group(1))) if m else None
+        return condition_of(self.run_id)
 
     def rul_s(self) -> np.ndarray:
         """The remaining useful life at each snapshot, ``life_s - t_s``."""
@@ -82,6 +81,12 @@ class Run:
     def normalised_life(self) -> np.ndarray:
         """Each snapshot's time as a fraction of the life, in [0, 1)."""
         return self.t_s / self.life_s
+
+
+def condition_of(run_id: str) -> tuple[float, float] | None:
+    """(speed rpm, radial load N) of a PRONOSTIA run named ``BearingC_N`` (condition C); None for another name."""
+    m = _RUN_ID.match(run_id)
+    return CONDITIONS.get(int(m.group(1))) if m else None
 
 
 def _check(run: Run, where: str) -> Run:
@@ -121,6 +126,26 @@ def read_npz(path: str | Path, channels: tuple[str, ...] | None = None) -> Run:
         channels = PRONOSTIA_CHANNELS if acc.ndim == 3 and acc.shape[1] == 2 else \
             tuple(f"ch{i}" for i in range(acc.shape[1] if acc.ndim == 3 else 0))
     return _check(Run(path.stem, t_s, acc, fs_hz, tuple(channels), "g", source, clock), str(path))
+
+
+def npz_times(path: str | Path) -> tuple[np.ndarray, float]:
+    """(``t_s``, ``fs_hz``) of a run ``.npz`` without reading its snapshots."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in ("acc", "t_s", "fs_hz") if k not in z.files]
+            if missing:
+                raise ConfigError(f"{path}: no {', '.join(missing)} array (a run .npz holds acc, t_s and fs_hz)")
+            return np.asarray(z["t_s"], dtype=np.float64), float(np.asarray(z["fs_hz"]))
+    except ConfigError:
+        raise
+    except (OSError, ValueError, KeyError) as exc:
+        raise ConfigError(f"{path}: not a readable run .npz ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+
+
+def acc_files(folder: str | Path) -> list[tuple[int, Path]]:
+    """(NNNNN, path) of the ``acc_NNNNN.csv`` files of ``folder``, by number."""
+    return _acc_files(Path(folder))
 
 
 def _acc_files(folder: Path) -> list[tuple[int, Path]]:
@@ -209,3 +234,62 @@ def default_dir() -> Path | None:
     """``$FAULTGEN_PRONOSTIA_DIR`` if set, else None (the caller names its folder)."""
     env = os.environ.get(ENV_DIR)
     return Path(env) if env else None
+
+
+def runs_from_index(index) -> list[Run]:
+    """The runs a run-to-failure record index lists (:func:`generator.realdata.folder.index_runs`: a
+    :class:`~generator.realdata.index.RecordIndex` or its CSV file): the rows of each ``run``, in time
+    order, each snapshot read from its file (an ``acc_NNNNN.csv``, or snapshot ``snapshot`` of an ``.npz``
+    run's ``acc``), in g (``scale`` / 9.80665 applied).  Only the rows listed are read: an index cut at some
+    time gives runs cut there.  Runs in the order of their first row."""
+    from ..realdata.index import RecordIndex, read_index
+
+    idx = index if isinstance(index, RecordIndex) else read_index(index)
+    if not idx.rows:
+        raise ConfigError(f"{idx.name}: no rows")
+    missing = [c for c in ("run", "t_s") if c not in idx.rows[0].extra]
+    if missing:
+        raise ConfigError(f"{idx.name}: no {missing[0]!r} column (an index of run-to-failure snapshots: "
+                          "faultgen index DIR --runs)")
+    by_run: dict[str, list] = {}
+    for row in idx.rows:
+        by_run.setdefault(str(row.extra["run"]), []).append(row)
+    cache: dict[Path, np.ndarray] = {}
+    out = []
+    for run_id, rows in by_run.items():
+        rows = sorted(rows, key=lambda r: float(r.extra["t_s"]))
+        rates = {r.fs_hz for r in rows}
+        if len(rates) > 1:
+            raise ConfigError(f"{idx.name}: run {run_id} lists rows of {len(rates)} sample rates")
+        snaps = []
+        for r in rows:
+            x = _index_snapshot(r, r.file(idx.base), cache)
+            if snaps and x.shape != snaps[0].shape:
+                raise ConfigError(f"{r.where}: a snapshot of shape {x.shape}, the run's first {snaps[0].shape}")
+            snaps.append(x * np.float32(r.scale / 9.80665))
+        cache.clear()
+        acc = np.stack(snaps).astype(np.float32)
+        channels = PRONOSTIA_CHANNELS if acc.shape[1] == 2 else tuple(f"ch{i}" for i in range(acc.shape[1]))
+        t_s = np.array([float(r.extra["t_s"]) for r in rows])
+        out.append(_check(Run(run_id, t_s, acc, float(rows[0].fs_hz), channels, "g", "index"), f"{idx.name} run {run_id}"))
+    return out
+
+
+def _index_snapshot(row, file: Path, cache: dict) -> np.ndarray:
+    """float32 [channels, samples] of one row of a run-to-failure index."""
+    if file.suffix == ".npz":
+        if file not in cache:
+            cache.clear()  # one run's file at a time
+            with np.load(file, allow_pickle=False) as z:
+                name = row.variable or "acc"
+                if name not in z.files:
+                    raise ConfigError(f"{row.where}: no array {name!r} in {file}")
+                cache[file] = np.asarray(z[name], dtype=np.float32)
+        acc = cache[file]
+        k = row.extra.get("snapshot")
+        if not isinstance(k, int) or not 0 <= k < acc.shape[0]:
+            raise ConfigError(f"{row.where}: snapshot {k!r} is not one of the file's 0..{acc.shape[0] - 1}")
+        return acc[k]
+    if not file.is_file():
+        raise ConfigError(f"{row.where}: no such file {file}")
+    return _read_acc_csv(file)[:, 4:6].T.astype(np.float32)

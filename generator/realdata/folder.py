@@ -295,3 +295,76 @@ def index_folder(directory: str | Path, patterns: Sequence[str], labels: Sequenc
     if out is not None:
         publish_index(index, out)
     return index
+
+
+RUN_LABEL = "unknown"
+"""The ``label`` of a run-to-failure snapshot: its fault class is not known (the index's label column is required;
+a diagnosis reader refuses the class in one line)."""
+RUN_COLUMNS = ("run", "unit", "t_s", "snapshot")
+"""The columns of a run-to-failure index beside the standard ones: the run's id, the unit under test (the
+bearing; one run per bearing here, so its run id), the snapshot's time from the start of the run (s) and its
+number within the run (the challenge's file number - 1 for ``acc_NNNNN.csv``, the index along the first axis
+of an ``.npz`` run's ``acc``)."""
+
+
+def index_runs(directory: str | Path, fs_hz: float | None = None, speed_rpm: float | None = None,
+               bearing: str | None = None, out: str | Path | None = None) -> RecordIndex:
+    """The record index of the run-to-failure runs under ``directory``: one row per snapshot (its file, the
+    array, the rate, the speed, ``scale`` 9.80665 for samples in g, ``group`` and :data:`RUN_COLUMNS`),
+    rows in run order (by name), then time.  ``directory`` is a folder of runs (``.npz`` files in the layout
+    of :func:`generator.life.runs.read_npz`, sub-folders of ``acc_NNNNN.csv`` files) or one folder of
+    ``acc_NNNNN.csv`` files.  The rate of an ``.npz`` run is its own ``fs_hz`` (``fs_hz`` given and different
+    is refused); ``acc_NNNNN.csv`` files state none: ``fs_hz`` or PRONOSTIA's 25.6 kHz.  The speed: a
+    PRONOSTIA run's from its name (``BearingC_N``, condition C), else ``speed_rpm``.  ``out``: also write the
+    index there (atomically, paths relative to its folder)."""
+    import numpy as np
+
+    from ..life import runs as life_runs
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ConfigError(f"{directory}: no such folder")
+    for name, value, check in (("--fs-hz", fs_hz, check_rate), ("--speed-rpm", speed_rpm, check_speed)):
+        if value is not None:
+            check(name, float(value), name="")
+    if bearing is not None:
+        from ..bearing import PRESETS
+        from .index import resolve_bearing
+
+        resolve_bearing(bearing, Path.cwd(), where="--bearing")
+        bearing = bearing if bearing in PRESETS else os.path.abspath(bearing)
+    found = [directory] if life_runs.acc_files(directory) else life_runs.find_runs(directory)
+    if not found:
+        raise ConfigError(f"{directory}: no run-to-failure run (.npz files or folders of acc_NNNNN.csv files)")
+    rows = []
+    for path in found:
+        run_id = path.stem if path.is_file() else path.name
+        cond = life_runs.condition_of(run_id)
+        speed = speed_rpm if speed_rpm is not None else (cond[0] if cond else None)
+        if speed is None:
+            raise ConfigError(f"{path}: no speed (a PRONOSTIA run name BearingC_N gives it; else --speed-rpm)")
+        if cond is not None and speed_rpm is not None and abs(cond[0] - speed_rpm) > SPEED_TOLERANCE * cond[0]:
+            raise ConfigError(f"{path}: --speed-rpm {speed_rpm:g}, but {run_id} ran at {cond[0]:g} rpm "
+                              "(PRONOSTIA's condition of its name)")
+        if path.is_file():
+            t_s, own_fs = life_runs.npz_times(path)
+            if fs_hz is not None and abs(own_fs - fs_hz) > 1e-9 * own_fs:
+                raise ConfigError(f"{path}: --fs-hz {fs_hz:g}, but the file is sampled at {own_fs:g} Hz (fs_hz)")
+            listed = [(path, "acc", k, float(t)) for k, t in enumerate(t_s)]
+            rate = own_fs
+        else:
+            rate = float(fs_hz) if fs_hz is not None else life_runs.PRONOSTIA_FS_HZ
+            listed = [(p, None, n - 1, (n - 1) * life_runs.PRONOSTIA_INTERVAL_S) for n, p in life_runs.acc_files(path)]
+        check_rate(str(path), rate)
+        if np.any(np.diff([t for *_, t in listed]) <= 0):
+            raise ConfigError(f"{path}: its snapshot times are not increasing")
+        for file, var, k, t in listed:
+            rel = Path(os.path.relpath(file, directory)).as_posix()
+            rows.append(IndexRow(path=rel, label=RUN_LABEL, fs_hz=rate, speed_rpm=float(speed), variable=var,
+                                 scale=G, group=run_id, bearing=bearing,
+                                 extra={"run": run_id, "unit": run_id, "t_s": t, "snapshot": k},
+                                 where=str(directory / rel)))
+    index = RecordIndex(rows, directory.resolve(), name=str(directory))
+    if out is not None:
+        publish_index(index, out)
+    return index
