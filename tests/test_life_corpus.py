@@ -83,7 +83,7 @@ def test_shards_hold_whole_lives_as_simulated(reference, spec):
     assert np.array_equal(lab["t_s"][sel], life.t_s) and np.array_equal(lab["rul_s"][sel], life.rul_s)
     assert np.array_equal(lab["stage"][sel], life.stage) and np.array_equal(lab["spall_mm"][sel], life.spall_mm)
     assert lab["stage"][sel][-1] == 3 and lab["rul_s"][sel][-1] == spec.interval_s
-    runs = tj.runs_from_file(reference)  # the folder read as runs, in life order
+    runs = corpus.read_runs(reference)  # the folder read as runs, in life order
     assert [r.run_id for r in runs] == [f"life{i:05d}" for i in range(LIVES)]
 
 

@@ -129,7 +129,7 @@ def test_runs_in_memory():
 
 @pytest.mark.skipif(not RAW.is_dir(), reason=f"no PRONOSTIA raw sample at {RAW} (set ${ENV_DIR})")
 def test_real_runs_from_a_folder_and_from_an_index(tmp_path):
-    from generator.realdata.folder import index_runs
+    from generator.realdata.runfolders import index_runs
 
     run = read_run(RAW)
     ds = LifeWindows(RAW, window=2560)

@@ -14,7 +14,7 @@ import pytest
 
 from generator.errors import ConfigError
 from generator.life import runs
-from generator.realdata.folder import RUN_COLUMNS, index_runs
+from generator.realdata.runfolders import RUN_COLUMNS, index_runs
 from generator.realdata.index import G, read_index
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -116,7 +116,7 @@ def _index_runs(args: argparse.Namespace) -> int:
     import sys
 
     from ..errors import ConfigError
-    from ..realdata.folder import index_runs
+    from ..realdata.runfolders import index_runs
     from ..realdata.index import index_text
 
     for flag, given in (("--pattern", args.pattern), ("--label", args.label), ("--scale", args.scale),

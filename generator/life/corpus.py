@@ -287,6 +287,14 @@ def open_lives(path: str | Path, verify: bool = True):
         return open_corpus(path, verify=verify, allow_incomplete=True)
 
 
+def read_runs(path: str | Path) -> list:
+    """The lives of a corpus folder (its checked shards, :func:`corpus_files`) or of one lives file, as
+    :class:`~generator.life.runs.Run` objects in life order."""
+    from .trajectory import runs_from_file
+
+    return [run for f in data_files([path]) for run in runs_from_file(f)]
+
+
 def data_files(paths: Sequence[str | Path]) -> list[Path]:
     """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`);
     files (and paths that do not exist, for the caller to refuse) as they are."""
@@ -297,4 +305,4 @@ def data_files(paths: Sequence[str | Path]) -> list[Path]:
 
 
 __all__ = ["KIND", "LifeShardTask", "CorpusResult", "simulate_corpus", "corpus_config", "shard_ranges",
-           "corpus_files", "open_lives", "data_files", "is_corpus"]
+           "corpus_files", "open_lives", "data_files", "is_corpus", "read_runs"]

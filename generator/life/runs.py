@@ -20,24 +20,16 @@ would add a dependency for two lines of parsing).
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..realdata.runfolders import (CONDITIONS, PRONOSTIA_CHANNELS, PRONOSTIA_FS_HZ, PRONOSTIA_INTERVAL_S,  # noqa: F401
+                                   acc_files, condition_of, find_runs, npz_times)
 
 ENV_DIR = "FAULTGEN_PRONOSTIA_DIR"
-PRONOSTIA_FS_HZ = 25600.0
-PRONOSTIA_INTERVAL_S = 10.0
-PRONOSTIA_CHANNELS = ("horizontal", "vertical")
-
-CONDITIONS = {1: (1800.0, 4000.0), 2: (1650.0, 4200.0), 3: (1500.0, 5000.0)}
-"""PRONOSTIA operating conditions of the PHM 2012 challenge: number -> (shaft speed rpm, radial load N)."""
-
-_RUN_ID = re.compile(r"^Bearing(\d)_(\d+)$")
-_ACC_FILE = re.compile(r"^acc_(\d+)\.csv$")
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: compared by identity
@@ -83,12 +75,6 @@ class Run:
         return self.t_s / self.life_s
 
 
-def condition_of(run_id: str) -> tuple[float, float] | None:
-    """(speed rpm, radial load N) of a PRONOSTIA run named ``BearingC_N`` (condition C); None for another name."""
-    m = _RUN_ID.match(run_id)
-    return CONDITIONS.get(int(m.group(1))) if m else None
-
-
 def _check(run: Run, where: str) -> Run:
     acc, t = run.acc, run.t_s
     if acc.ndim != 3 or acc.shape[0] < 1 or acc.shape[2] < 2:
@@ -128,35 +114,6 @@ def read_npz(path: str | Path, channels: tuple[str, ...] | None = None) -> Run:
     return _check(Run(path.stem, t_s, acc, fs_hz, tuple(channels), "g", source, clock), str(path))
 
 
-def npz_times(path: str | Path) -> tuple[np.ndarray, float]:
-    """(``t_s``, ``fs_hz``) of a run ``.npz`` without reading its snapshots."""
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ("acc", "t_s", "fs_hz") if k not in z.files]
-            if missing:
-                raise ConfigError(f"{path}: no {', '.join(missing)} array (a run .npz holds acc, t_s and fs_hz)")
-            return np.asarray(z["t_s"], dtype=np.float64), float(np.asarray(z["fs_hz"]))
-    except ConfigError:
-        raise
-    except (OSError, ValueError, KeyError) as exc:
-        raise ConfigError(f"{path}: not a readable run .npz ({type(exc).__name__}: {exc})".splitlines()[0]) from None
-
-
-def acc_files(folder: str | Path) -> list[tuple[int, Path]]:
-    """(NNNNN, path) of the ``acc_NNNNN.csv`` files of ``folder``, by number."""
-    return _acc_files(Path(folder))
-
-
-def _acc_files(folder: Path) -> list[tuple[int, Path]]:
-    files = []
-    for p in folder.iterdir():
-        m = _ACC_FILE.match(p.name)
-        if m:
-            files.append((int(m.group(1)), p))
-    return sorted(files)
-
-
 def _read_acc_csv(path: Path) -> np.ndarray:
     """float64 [rows, 6] of one ``acc_NNNNN.csv`` (``,`` or ``;`` separated)."""
     try:
@@ -182,7 +139,7 @@ def read_acc_folder(folder: str | Path, interval_s: float = PRONOSTIA_INTERVAL_S
     folder = Path(folder)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: not a folder")
-    files = _acc_files(folder)
+    files = acc_files(folder)
     if not files:
         raise ConfigError(f"{folder}: no acc_NNNNN.csv file")
     snapshots, clock = [], []
@@ -209,17 +166,6 @@ def read_run(path: str | Path) -> Run:
     if not path.exists():
         raise ConfigError(f"{path}: no such file or folder")
     raise ConfigError(f"{path}: not a run (a .npz file or a folder of acc_NNNNN.csv files)")
-
-
-def find_runs(directory: str | Path) -> list[Path]:
-    """The runs in ``directory``: its ``.npz`` files and its sub-folders holding ``acc_NNNNN.csv`` files,
-    sorted by name."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise ConfigError(f"{directory}: not a folder of runs")
-    found = [p for p in directory.iterdir()
-             if (p.suffix == ".npz" and p.is_file()) or (p.is_dir() and _acc_files(p))]
-    return sorted(found, key=lambda p: p.name)
 
 
 def read_runs(directory: str | Path) -> list[Run]:

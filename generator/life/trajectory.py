@@ -335,12 +335,8 @@ def read_lives(path: str | Path, signals: bool = True) -> dict[str, Any]:
 
 
 def runs_from_file(path: str | Path) -> list[Run]:
-    """The lives of a :func:`write_lives` file, or of a lives corpus folder (its shards, checked against its
-    manifest: :func:`generator.life.corpus.corpus_files`), as :class:`~generator.life.runs.Run` objects."""
-    if Path(path).is_dir():
-        from .corpus import corpus_files
-
-        return [run for f in corpus_files(path) for run in runs_from_file(f)]
+    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects (of a corpus
+    folder: :func:`generator.life.corpus.read_runs`)."""
     data = read_lives(path)
     traj = data["labels"]["trajectory"]
     out = []
