@@ -21,19 +21,14 @@ from generator.io.atomic import temp_files
 from generator.io.hashing import file_sha256
 from generator.life import corpus
 from generator.life import trajectory as tj
+from lives_data import CONFIG, ROOT, SETS, fast_spec
 
-ROOT = Path(__file__).resolve().parent.parent
-CONFIG = ROOT / "configs" / "pronostia.toml"
-# short lives (15-30 snapshots of 10 ms at 12.8 kHz) with PRONOSTIA's bearing and laws
-FAST = {"signal.duration_s": 0.01, "signal.fs_hz": 12800, "model.settle_s": 0.005,
-        "degradation.initiation_life_factor": 0.0005, "degradation.growth_coefficient": 5e-3}
-SETS = [a for k, v in FAST.items() for a in ("--set", f"{k}={v}")]
 LIVES, PER_SHARD = 5, 2
 
 
 @pytest.fixture(scope="module")
 def spec():
-    return tj.load_spec(CONFIG, FAST)
+    return fast_spec()
 
 
 @pytest.fixture(scope="module")

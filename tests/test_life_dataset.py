@@ -17,17 +17,14 @@ from generator.life import corpus
 from generator.life import trajectory as tj
 from generator.life.dataset import LifeSequences, LifeWindows
 from generator.life.runs import ENV_DIR, Run, read_run
+from lives_data import ROOT, fast_spec
 
-ROOT = Path(__file__).resolve().parent.parent
-CONFIG = ROOT / "configs" / "pronostia.toml"
-FAST = {"signal.duration_s": 0.01, "signal.fs_hz": 12800, "model.settle_s": 0.005,
-        "degradation.initiation_life_factor": 0.0005, "degradation.growth_coefficient": 5e-3}
 RAW = Path(os.environ.get(ENV_DIR, ROOT.parent / "shared" / "pronostia")) / "raw_sample" / "Bearing1_1"
 
 
 @pytest.fixture(scope="module")
 def spec():
-    return tj.load_spec(CONFIG, FAST)
+    return fast_spec()
 
 
 @pytest.fixture(scope="module")

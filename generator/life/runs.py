@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..realdata.runfolders import (CONDITIONS, PRONOSTIA_CHANNELS, PRONOSTIA_FS_HZ, PRONOSTIA_INTERVAL_S,  # noqa: F401
-                                   acc_files, condition_of, find_runs, npz_times)
+                                   acc_files, condition_of, find_runs, npz_arrays)
 
 ENV_DIR = "FAULTGEN_PRONOSTIA_DIR"
 
@@ -94,20 +94,12 @@ def read_npz(path: str | Path, channels: tuple[str, ...] | None = None) -> Run:
     """A run from one ``.npz`` file (``acc``, ``t_s``, ``fs_hz``; optional ``clock_s``, ``source``).  The
     run id is the file's stem; channels are PRONOSTIA's (horizontal, vertical) where there are two."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ("acc", "t_s", "fs_hz") if k not in z.files]
-            if missing:
-                raise ConfigError(f"{path}: no {', '.join(missing)} array (a run .npz holds acc, t_s and fs_hz)")
-            acc = np.asarray(z["acc"], dtype=np.float32)
-            t_s = np.asarray(z["t_s"], dtype=np.float64)
-            fs_hz = float(np.asarray(z["fs_hz"]))
-            clock = np.asarray(z["clock_s"], dtype=np.float64) if "clock_s" in z.files else None
-            source = str(z["source"]) if "source" in z.files else ""
-    except ConfigError:
-        raise
-    except (OSError, ValueError, KeyError) as exc:
-        raise ConfigError(f"{path}: not a readable run .npz ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+    z = npz_arrays(path)
+    acc = np.asarray(z["acc"], dtype=np.float32)
+    t_s = np.asarray(z["t_s"], dtype=np.float64)
+    fs_hz = float(np.asarray(z["fs_hz"]))
+    clock = np.asarray(z["clock_s"], dtype=np.float64) if "clock_s" in z else None
+    source = str(z["source"]) if "source" in z else ""
     if channels is None:
         channels = PRONOSTIA_CHANNELS if acc.ndim == 3 and acc.shape[1] == 2 else \
             tuple(f"ch{i}" for i in range(acc.shape[1] if acc.ndim == 3 else 0))
@@ -226,11 +218,11 @@ def _index_snapshot(row, file: Path, cache: dict) -> np.ndarray:
     if file.suffix == ".npz":
         if file not in cache:
             cache.clear()  # one run's file at a time
-            with np.load(file, allow_pickle=False) as z:
-                name = row.variable or "acc"
-                if name not in z.files:
-                    raise ConfigError(f"{row.where}: no array {name!r} in {file}")
-                cache[file] = np.asarray(z[name], dtype=np.float32)
+            name = row.variable or "acc"
+            z = npz_arrays(file, (name,))
+            if name not in z:
+                raise ConfigError(f"{row.where}: no array {name!r} in {file}")
+            cache[file] = np.asarray(z[name], dtype=np.float32)
         acc = cache[file]
         k = row.extra.get("snapshot")
         if not isinstance(k, int) or not 0 <= k < acc.shape[0]:

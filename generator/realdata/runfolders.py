@@ -66,19 +66,26 @@ def find_runs(directory: str | Path) -> list[Path]:
     return sorted(found, key=lambda p: p.name)
 
 
-def npz_times(path: str | Path) -> tuple[np.ndarray, float]:
-    """(``t_s``, ``fs_hz``) of a run ``.npz`` without reading its snapshots."""
+def npz_arrays(path: str | Path, names: tuple[str, ...] = ("acc", "t_s", "fs_hz", "clock_s", "source")) -> dict:
+    """The arrays ``names`` of a run ``.npz`` (those it holds; it must hold ``acc``, ``t_s`` and ``fs_hz``), read
+    from the file; a ConfigError naming the file for a missing array or an unreadable file."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             missing = [k for k in ("acc", "t_s", "fs_hz") if k not in z.files]
             if missing:
                 raise ConfigError(f"{path}: no {', '.join(missing)} array (a run .npz holds acc, t_s and fs_hz)")
-            return np.asarray(z["t_s"], dtype=np.float64), float(np.asarray(z["fs_hz"]))
+            return {k: z[k] for k in names if k in z.files}
     except ConfigError:
         raise
     except (OSError, ValueError, KeyError) as exc:
         raise ConfigError(f"{path}: not a readable run .npz ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+
+
+def npz_times(path: str | Path) -> tuple[np.ndarray, float]:
+    """(``t_s``, ``fs_hz``) of a run ``.npz`` without reading its snapshots."""
+    z = npz_arrays(path, ("t_s", "fs_hz"))
+    return np.asarray(z["t_s"], dtype=np.float64), float(np.asarray(z["fs_hz"]))
 
 
 RUN_LABEL = "unknown"
