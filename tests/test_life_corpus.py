@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from lives_data import CONFIG, FAST, ROOT, SETS, fast_spec
 
 from generator.errors import ConfigError, DiskFullError
 from generator.io.atomic import temp_files
 from generator.io.hashing import file_sha256
 from generator.life import corpus
 from generator.life import trajectory as tj
-from lives_data import CONFIG, ROOT, SETS, fast_spec
 
 LIVES, PER_SHARD = 5, 2
 
@@ -215,3 +215,13 @@ def test_one_file_form_unchanged(spec, tmp_path):
     assert np.array_equal(data["signal"], tj.simulate_life(spec, 3).acc)
     r = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", "1", "--resume", *SETS)
     assert r.returncode == 2 and "--resume: for a corpus folder" in r.stderr
+
+
+def test_a_failed_life_is_listed_with_its_reason(tmp_path):
+    spec = tj.load_spec(CONFIG, {**FAST, "life.max_snapshots": 2})  # no life fails in 2 snapshots
+    res = corpus.simulate_corpus(spec, tmp_path / "short", 3, lives_per_shard=2)
+    assert not res.complete and res.shards_done == 0
+    assert res.failed[0]["record_index"] == 0 and "has not failed after [life] max_snapshots = 2" in \
+        res.failed[0]["reason"]
+    doc = json.loads((tmp_path / "short" / "manifest.json").read_text())
+    assert doc["complete"] is False and doc["failed"][0]["record_index"] == 0 and doc["shards"] == []

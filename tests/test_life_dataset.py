@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from lives_data import ROOT, fast_spec
 from torch.utils.data import DataLoader
 
 from generator.errors import ConfigError
@@ -17,7 +18,6 @@ from generator.life import corpus
 from generator.life import trajectory as tj
 from generator.life.dataset import LifeSequences, LifeWindows
 from generator.life.runs import ENV_DIR, Run, read_run
-from lives_data import ROOT, fast_spec
 
 RAW = Path(os.environ.get(ENV_DIR, ROOT.parent / "shared" / "pronostia")) / "raw_sample" / "Bearing1_1"
 

@@ -14,8 +14,8 @@ import pytest
 
 from generator.errors import ConfigError
 from generator.life import runs
-from generator.realdata.runfolders import RUN_COLUMNS, index_runs
 from generator.realdata.index import G, read_index
+from generator.realdata.runfolders import RUN_COLUMNS, index_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 PRONOSTIA = Path(os.environ.get(runs.ENV_DIR, ROOT.parent / "shared" / "pronostia"))

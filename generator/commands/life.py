@@ -1,5 +1,5 @@
 """``faultgen life simulate CONFIG --lives N --out DIR|FILE.h5 [--first I] [--jobs J] [--lives-per-shard K]
-[--resume | --overwrite] [--seed S] [--set KEY=VALUE]`` and ``faultgen life likeness --sim FILE [--runs DIR] [--plot P]``: simulated bearing lives, run to failure,
+[--resume | --overwrite] [--seed S] [--set KEY=VALUE]`` and ``faultgen life likeness --sim DIR|FILE [--runs DIR] [--plot P]``: simulated bearing lives, run to failure,
 and their likeness to real run-to-failure records (generator/life/)."""
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     s.set_defaults(_life=_simulate)
     k = sub.add_parser("likeness", help="simulated lives beside real runs: RMS, kurtosis, band RMS against life",
                        description="simulated lives beside real runs: RMS, kurtosis, band RMS against normalised life")
-    k.add_argument("--sim", required=True, metavar="FILE.h5", help="a file of `faultgen life simulate`")
+    k.add_argument("--sim", required=True, metavar="DIR|FILE.h5", help="a corpus folder or file of `faultgen life simulate`")
     k.add_argument("--runs", default=None, metavar="DIR",
                    help="real runs: .npz files or acc_NNNNN.csv folders (default $FAULTGEN_PRONOSTIA_DIR)")
     k.add_argument("--plot", default=None, metavar="P.png", help="draw the curves")
@@ -130,16 +130,15 @@ def _likeness(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..errors import ConfigError
-    from ..life import likeness
+    from ..life import corpus, likeness
     from ..life import runs as life_runs
-    from ..life import trajectory as tj
 
-    if not Path(args.sim).is_file():
-        raise ConfigError(f"--sim {args.sim}: no such file")
+    if not Path(args.sim).exists():
+        raise ConfigError(f"--sim {args.sim}: no such file or folder")
     runs_dir = args.runs or life_runs.default_dir()
     if runs_dir is None:
         raise ConfigError(f"--runs DIR: no folder of real runs given and ${life_runs.ENV_DIR} is not set")
-    sim = tj.runs_from_file(args.sim)
+    sim = corpus.read_runs(args.sim)  # a lives file, or a corpus folder's checked shards
     real = life_runs.read_runs(runs_dir)
     res = likeness.compare(real, sim)
     print(f"simulated_lives={len(sim)}")

@@ -30,10 +30,11 @@ from __future__ import annotations
 
 import sys
 import warnings
+from collections.abc import Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from ..errors import ConfigError, DiskFullError
 from ..io import manifest
@@ -304,5 +305,5 @@ def data_files(paths: Sequence[str | Path]) -> list[Path]:
     return out
 
 
-__all__ = ["KIND", "LifeShardTask", "CorpusResult", "simulate_corpus", "corpus_config", "shard_ranges",
-           "corpus_files", "open_lives", "data_files", "is_corpus", "read_runs"]
+__all__ = ["KIND", "CorpusResult", "LifeShardTask", "corpus_config", "corpus_files", "data_files", "is_corpus",
+           "open_lives", "read_runs", "shard_ranges", "simulate_corpus"]

@@ -28,8 +28,9 @@ and notices a fork, so ``DataLoader(num_workers=2)`` works under fork and spawn.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -316,4 +317,4 @@ class LifeSequences(_LifeData):
                 "snapshot": torch.tensor(end, dtype=torch.int64), "index": torch.tensor(i, dtype=torch.int64)}
 
 
-__all__ = ["LifeWindows", "LifeSequences", "LivesFileSource", "RunsSource", "sources", "COLUMNS"]
+__all__ = ["COLUMNS", "LifeSequences", "LifeWindows", "LivesFileSource", "RunsSource", "sources"]
