@@ -137,7 +137,9 @@ def test_damaged_shard_refused_by_readers_and_simulated_again(reference, spec, t
     raw = bytearray(shard.read_bytes())
     raw[len(raw) // 2] ^= 0xFF  # same size, other bytes
     shard.write_bytes(bytes(raw))
-    with pytest.raises(ConfigError, match=r"shard-00001\.h5: its bytes differ from the sha256"):
+    with pytest.raises(ConfigError, match=r"shard-00001\.h5: its bytes differ from the sha256 .*manifest.json lists "
+                                          r"\(changed after the sweep wrote it\); rerun the same faultgen life "
+                                          "simulate command with --resume to simulate it again$"):
         corpus.corpus_files(out)
     train = _cli("train", "--task", "rul", "--data", str(out), "--out", str(tmp_path / "m.pt"), "--set", "steps=2",
                  "--quiet")
@@ -148,6 +150,13 @@ def test_damaged_shard_refused_by_readers_and_simulated_again(reference, spec, t
         res = corpus.simulate_corpus(spec, out, LIVES, lives_per_shard=PER_SHARD, resume=True)
     assert res.shards_this_run == 1 and res.resumed_from == 2
     assert _bytes(out) == _bytes(reference)
+    last = out / "shard-00002.h5"
+    last.write_bytes(last.read_bytes()[:1000])
+    with pytest.raises(ConfigError, match=r"shard-00002\.h5: cut short \(1000 of \d+ bytes\); rerun the same"):
+        corpus.corpus_files(out)
+    (out / "shard-00002.h5").unlink()
+    with pytest.raises(ConfigError, match=r"manifest.json: lists 1 missing shard\(s\), e.g. shard-00002.h5"):
+        corpus.corpus_files(out)
 
 
 def test_train_reads_a_corpus_folder_as_its_shards(reference):

@@ -285,7 +285,14 @@ def open_lives(path: str | Path, verify: bool = True):
             raise ConfigError(f"{path / note}: finish it with the same faultgen life simulate command and --resume")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", manifest.IncompleteCorpusWarning)
-        return open_corpus(path, verify=verify, allow_incomplete=True)
+        try:
+            return open_corpus(path, verify=verify, allow_incomplete=True)
+        except ConfigError as exc:  # a damaged shard: the advice for a corpus of lives, not of records
+            text = str(exc)
+            if doc is None or "rerun the sweep" not in text:
+                raise
+            raise ConfigError(f"{text.split(';')[0]}; rerun the same faultgen life simulate command with --resume "
+                              "to simulate it again") from None
 
 
 def read_runs(path: str | Path) -> list:
