@@ -82,6 +82,8 @@ def test_dataloader_workers_give_the_same_samples(lives):
     seq = LifeSequences(folder, length=3, step=2)
     again = [b["x"] for b in DataLoader(seq, batch_size=4, num_workers=2)]
     assert torch.equal(torch.cat(again), torch.stack([seq[i]["x"] for i in range(len(seq))]))
+    spawned = [b["x"] for b in DataLoader(seq, batch_size=8, num_workers=1, multiprocessing_context="spawn")]
+    assert torch.equal(torch.cat(spawned), torch.cat(again))  # the dataset pickled: handles opened anew
 
 
 def test_a_damaged_shard_is_refused(lives, tmp_path):
