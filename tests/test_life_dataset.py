@@ -23,13 +23,9 @@ RAW = Path(os.environ.get(ENV_DIR, ROOT.parent / "shared" / "pronostia")) / "raw
 
 
 @pytest.fixture(scope="module")
-def spec():
-    return fast_spec()
-
-
-@pytest.fixture(scope="module")
-def lives(spec, tmp_path_factory):
+def lives(tmp_path_factory):
     """(corpus folder of lives 0-2 in shards of 2, the lives simulated in memory)"""
+    spec = fast_spec()
     out = tmp_path_factory.mktemp("lives") / "corpus"
     corpus.simulate_corpus(spec, out, 3, lives_per_shard=2)
     return out, tj.simulate_lives(spec, range(3))
