@@ -204,6 +204,19 @@ def _check_dir(out: Path, sha: str, overwrite: bool, config_json: str) -> dict |
     return None
 
 
+def prepare_folder(out: Path, book: manifest.ManifestLedger, old: dict | None, pending: bool) -> None:
+    """Once the workers run, before the first shard: the stale temporary files removed (and, starting afresh,
+    ``old`` None: the old corpus and its manifest), and the first manifest written where shards are
+    ``pending`` (a finished corpus needs no write at all: a read-only copy can be rerun; a full disk here: no
+    manifest written, nothing to list).  Every sweep unit's driver does this (:mod:`generator.life.corpus`)."""
+    for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
+        path.unlink(missing_ok=True)
+    if old is None:
+        (out / manifest.MANIFEST).unlink(missing_ok=True)
+    if pending:
+        book.write(complete=False)
+
+
 def plan_header(pl, sha: str) -> dict[str, Any]:
     """The plan's side of the manifest (:data:`generator.io.manifest.HEADER_KEYS`)."""
     spec = pl.spec
@@ -336,12 +349,7 @@ def _run(spec, pl, out, sha, cfg_json, jobs, backend, scheduler, overwrite, on_e
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             try:
                 with stack:
-                    for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
-                        path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
-                    if old is None:
-                        (out / manifest.MANIFEST).unlink(missing_ok=True)
-                    if pending:  # a finished corpus needs no write at all (a read-only copy can be rerun)
-                        book.write(complete=False)  # a full disk here: no manifest written, nothing to list
+                    prepare_folder(out, book, old, bool(pending))
                     begun = True
                     harvest = getattr(map_tasks, "harvest", None)
                     from tqdm.auto import tqdm

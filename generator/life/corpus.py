@@ -38,7 +38,7 @@ from typing import Any
 
 from ..errors import ConfigError, DiskFullError
 from ..io import manifest
-from ..io.atomic import is_disk_full, remove_empty, temp_files
+from ..io.atomic import is_disk_full, remove_empty
 from ..io.hashing import canonical_json, canonical_sha256, file_sha256
 from .trajectory import LifeSpec
 
@@ -152,7 +152,7 @@ def simulate_corpus(spec: LifeSpec, out_dir: str | Path, lives: int, *, first: i
     naming the folder or the option, raised before anything is written."""
     from .._version import __version__
     from ..corpus.backends import BACKENDS, DEFAULT_BACKEND, workers
-    from ..corpus.run import _check_dir, _dir_lock, _reconcile, _StopSignals
+    from ..corpus.run import _check_dir, _dir_lock
 
     backend = backend or DEFAULT_BACKEND
     if resume and overwrite:
@@ -181,15 +181,15 @@ def simulate_corpus(spec: LifeSpec, out_dir: str | Path, lives: int, *, first: i
         with _dir_lock(out):
             old = _check_dir(out, sha, overwrite, cfg_json)
             _refuse_existing(out, old, sha, resume)
-            return _run(spec, out, ranges, header, old, jobs, backend, workers, _reconcile, _StopSignals,
-                        __version__, created, progress)
+            return _run(spec, out, ranges, header, old, jobs, backend, workers, __version__, created, progress)
     except BaseException:
         remove_empty(created)  # nothing is left of a run that failed before it wrote anything
         raise
 
 
-def _run(spec, out, ranges, header, old, jobs, backend, workers, reconcile, stop_signals, version, created,
-         progress) -> CorpusResult:
+def _run(spec, out, ranges, header, old, jobs, backend, workers, version, created, progress) -> CorpusResult:
+    from ..corpus.run import _reconcile, _StopSignals, prepare_folder
+
     book = manifest.ManifestLedger(out, header, version)
     with warnings.catch_warnings(record=True) as adopted:  # shards to redo: said once the workers run
         warnings.simplefilter("always")
@@ -199,7 +199,7 @@ def _run(spec, out, ranges, header, old, jobs, backend, workers, reconcile, stop
     tasks = (LifeShardTask(str(out.resolve()), i, *ranges[i], spec) for i in pending)
     stopped = begun = ended = False
     harvest = None
-    with stop_signals() as signals:
+    with _StopSignals() as signals:
         stack = ExitStack()
         try:  # the workers first: until they run, nothing is written
             map_tasks = stack.enter_context(workers(min(jobs, len(pending)) or 1, backend if pending else "loky"))
@@ -210,12 +210,7 @@ def _run(spec, out, ranges, header, old, jobs, backend, workers, reconcile, stop
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         try:
             with stack:
-                for path in temp_files(out) + ([] if old else manifest.sweep_files(out)):
-                    path.unlink(missing_ok=True)  # stale temporaries; with --overwrite, the old corpus too
-                if old is None:
-                    (out / manifest.MANIFEST).unlink(missing_ok=True)
-                if pending:  # a finished corpus needs no write at all
-                    book.write(complete=False)
+                prepare_folder(out, book, old, bool(pending))
                 begun = True
                 harvest = getattr(map_tasks, "harvest", None)
                 from tqdm.auto import tqdm
@@ -240,7 +235,7 @@ def _run(spec, out, ranges, header, old, jobs, backend, workers, reconcile, stop
         finally:
             signals.hold()  # the workers are stopped: what they published is listed or removed, then the manifest
             if begun:
-                result.shards_this_run += reconcile(out, book, harvest)
+                result.shards_this_run += _reconcile(out, book, harvest)
                 result.complete = not stopped and len(book.shards) == len(ranges)
                 try:
                     book.write(complete=result.complete)
