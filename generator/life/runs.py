@@ -20,24 +20,16 @@ would add a dependency for two lines of parsing).
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..realdata.runfolders import (CONDITIONS, PRONOSTIA_CHANNELS, PRONOSTIA_FS_HZ, PRONOSTIA_INTERVAL_S,  # noqa: F401
+                                   acc_files, condition_of, find_runs, npz_arrays)
 
 ENV_DIR = "FAULTGEN_PRONOSTIA_DIR"
-PRONOSTIA_FS_HZ = 25600.0
-PRONOSTIA_INTERVAL_S = 10.0
-PRONOSTIA_CHANNELS = ("horizontal", "vertical")
-
-CONDITIONS = {1: (1800.0, 4000.0), 2: (1650.0, 4200.0), 3: (1500.0, 5000.0)}
-"""PRONOSTIA operating conditions of the PHM 2012 challenge: number -> (shaft speed rpm, radial load N)."""
-
-_RUN_ID = re.compile(r"^Bearing(\d)_(\d+)$")
-_ACC_FILE = re.compile(r"^acc_(\d+)\.csv$")
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: compared by identity
@@ -72,8 +64,7 @@ class Run:
     @property
     def condition(self) -> tuple[float, float] | None:
         """(speed rpm, radial load N) of a PRONOSTIA run named ``BearingC_N``; None for another name."""
-        m = _RUN_ID.match(self.run_id)
-        return CONDITIONS.get(int(m.group(1))) if m else None
+        return condition_of(self.run_id)
 
     def rul_s(self) -> np.ndarray:
         """The remaining useful life at each snapshot, ``life_s - t_s``."""
@@ -103,33 +94,16 @@ def read_npz(path: str | Path, channels: tuple[str, ...] | None = None) -> Run:
     """A run from one ``.npz`` file (``acc``, ``t_s``, ``fs_hz``; optional ``clock_s``, ``source``).  The
     run id is the file's stem; channels are PRONOSTIA's (horizontal, vertical) where there are two."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ("acc", "t_s", "fs_hz") if k not in z.files]
-            if missing:
-                raise ConfigError(f"{path}: no {', '.join(missing)} array (a run .npz holds acc, t_s and fs_hz)")
-            acc = np.asarray(z["acc"], dtype=np.float32)
-            t_s = np.asarray(z["t_s"], dtype=np.float64)
-            fs_hz = float(np.asarray(z["fs_hz"]))
-            clock = np.asarray(z["clock_s"], dtype=np.float64) if "clock_s" in z.files else None
-            source = str(z["source"]) if "source" in z.files else ""
-    except ConfigError:
-        raise
-    except (OSError, ValueError, KeyError) as exc:
-        raise ConfigError(f"{path}: not a readable run .npz ({type(exc).__name__}: {exc})".splitlines()[0]) from None
+    z = npz_arrays(path)
+    acc = np.asarray(z["acc"], dtype=np.float32)
+    t_s = np.asarray(z["t_s"], dtype=np.float64)
+    fs_hz = float(np.asarray(z["fs_hz"]))
+    clock = np.asarray(z["clock_s"], dtype=np.float64) if "clock_s" in z else None
+    source = str(z["source"]) if "source" in z else ""
     if channels is None:
         channels = PRONOSTIA_CHANNELS if acc.ndim == 3 and acc.shape[1] == 2 else \
             tuple(f"ch{i}" for i in range(acc.shape[1] if acc.ndim == 3 else 0))
     return _check(Run(path.stem, t_s, acc, fs_hz, tuple(channels), "g", source, clock), str(path))
-
-
-def _acc_files(folder: Path) -> list[tuple[int, Path]]:
-    files = []
-    for p in folder.iterdir():
-        m = _ACC_FILE.match(p.name)
-        if m:
-            files.append((int(m.group(1)), p))
-    return sorted(files)
 
 
 def _read_acc_csv(path: Path) -> np.ndarray:
@@ -157,7 +131,7 @@ def read_acc_folder(folder: str | Path, interval_s: float = PRONOSTIA_INTERVAL_S
     folder = Path(folder)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: not a folder")
-    files = _acc_files(folder)
+    files = acc_files(folder)
     if not files:
         raise ConfigError(f"{folder}: no acc_NNNNN.csv file")
     snapshots, clock = [], []
@@ -186,17 +160,6 @@ def read_run(path: str | Path) -> Run:
     raise ConfigError(f"{path}: not a run (a .npz file or a folder of acc_NNNNN.csv files)")
 
 
-def find_runs(directory: str | Path) -> list[Path]:
-    """The runs in ``directory``: its ``.npz`` files and its sub-folders holding ``acc_NNNNN.csv`` files,
-    sorted by name."""
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise ConfigError(f"{directory}: not a folder of runs")
-    found = [p for p in directory.iterdir()
-             if (p.suffix == ".npz" and p.is_file()) or (p.is_dir() and _acc_files(p))]
-    return sorted(found, key=lambda p: p.name)
-
-
 def read_runs(directory: str | Path) -> list[Run]:
     """Every run of ``directory`` (see :func:`find_runs`); an empty folder is an error."""
     paths = find_runs(directory)
@@ -209,3 +172,62 @@ def default_dir() -> Path | None:
     """``$FAULTGEN_PRONOSTIA_DIR`` if set, else None (the caller names its folder)."""
     env = os.environ.get(ENV_DIR)
     return Path(env) if env else None
+
+
+def runs_from_index(index) -> list[Run]:
+    """The runs a run-to-failure record index lists (:func:`generator.realdata.folder.index_runs`: a
+    :class:`~generator.realdata.index.RecordIndex` or its CSV file): the rows of each ``run``, in time
+    order, each snapshot read from its file (an ``acc_NNNNN.csv``, or snapshot ``snapshot`` of an ``.npz``
+    run's ``acc``), in g (``scale`` / 9.80665 applied).  Only the rows listed are read: an index cut at some
+    time gives runs cut there.  Runs in the order of their first row."""
+    from ..realdata.index import RecordIndex, read_index
+
+    idx = index if isinstance(index, RecordIndex) else read_index(index)
+    if not idx.rows:
+        raise ConfigError(f"{idx.name}: no rows")
+    missing = [c for c in ("run", "t_s") if c not in idx.rows[0].extra]
+    if missing:
+        raise ConfigError(f"{idx.name}: no {missing[0]!r} column (an index of run-to-failure snapshots: "
+                          "faultgen index DIR --runs)")
+    by_run: dict[str, list] = {}
+    for row in idx.rows:
+        by_run.setdefault(str(row.extra["run"]), []).append(row)
+    cache: dict[Path, np.ndarray] = {}
+    out = []
+    for run_id, rows in by_run.items():
+        rows = sorted(rows, key=lambda r: float(r.extra["t_s"]))
+        rates = {r.fs_hz for r in rows}
+        if len(rates) > 1:
+            raise ConfigError(f"{idx.name}: run {run_id} lists rows of {len(rates)} sample rates")
+        snaps = []
+        for r in rows:
+            x = _index_snapshot(r, r.file(idx.base), cache)
+            if snaps and x.shape != snaps[0].shape:
+                raise ConfigError(f"{r.where}: a snapshot of shape {x.shape}, the run's first {snaps[0].shape}")
+            snaps.append(x * np.float32(r.scale / 9.80665))
+        cache.clear()
+        acc = np.stack(snaps).astype(np.float32)
+        channels = PRONOSTIA_CHANNELS if acc.shape[1] == 2 else tuple(f"ch{i}" for i in range(acc.shape[1]))
+        t_s = np.array([float(r.extra["t_s"]) for r in rows])
+        out.append(_check(Run(run_id, t_s, acc, float(rows[0].fs_hz), channels, "g", "index"), f"{idx.name} run {run_id}"))
+    return out
+
+
+def _index_snapshot(row, file: Path, cache: dict) -> np.ndarray:
+    """float32 [channels, samples] of one row of a run-to-failure index."""
+    if file.suffix == ".npz":
+        if file not in cache:
+            cache.clear()  # one run's file at a time
+            name = row.variable or "acc"
+            z = npz_arrays(file, (name,))
+            if name not in z:
+                raise ConfigError(f"{row.where}: no array {name!r} in {file}")
+            cache[file] = np.asarray(z[name], dtype=np.float32)
+        acc = cache[file]
+        k = row.extra.get("snapshot")
+        if not isinstance(k, int) or not 0 <= k < acc.shape[0]:
+            raise ConfigError(f"{row.where}: snapshot {k!r} is not one of the file's 0..{acc.shape[0] - 1}")
+        return acc[k]
+    if not file.is_file():
+        raise ConfigError(f"{row.where}: no such file {file}")
+    return _read_acc_csv(file)[:, 4:6].T.astype(np.float32)

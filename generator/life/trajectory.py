@@ -384,7 +384,8 @@ def read_lives(path: str | Path, signals: bool = True) -> dict[str, Any]:
 
 
 def runs_from_file(path: str | Path) -> list[Run]:
-    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects."""
+    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects (of a corpus
+    folder: :func:`generator.life.corpus.read_runs`)."""
     data = read_lives(path)
     traj = data["labels"]["trajectory"]
     out = []
