@@ -234,3 +234,16 @@ def test_a_failed_life_is_listed_with_its_reason(tmp_path):
         res.failed[0]["reason"]
     doc = json.loads((tmp_path / "short" / "manifest.json").read_text())
     assert doc["complete"] is False and doc["failed"][0]["record_index"] == 0 and doc["shards"] == []
+
+
+def test_inspect_verify_checks_a_lives_corpus(reference, tmp_path):
+    ok = _cli("inspect", str(reference), "--verify")
+    assert ok.returncode == 0, ok.stderr
+    bad = tmp_path / "bad"
+    shutil.copytree(reference, bad)
+    shard = sorted(bad.glob("shard-*.h5"))[1]
+    data = bytearray(shard.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    shard.write_bytes(bytes(data))
+    res = _cli("inspect", str(bad), "--verify")
+    assert res.returncode != 0 and shard.name in res.stdout + res.stderr

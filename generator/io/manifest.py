@@ -383,9 +383,14 @@ def verify(folder: str | Path) -> list[str]:
 
 
 def _record_count(path: Path) -> int:
+    """A shard's records: its rows, or for a shard of simulated lives (``generator.life.trajectory``'s
+    ``FILE_TYPE``) its lives."""
     import h5py
+    import numpy as np
 
     with h5py.File(path, "r") as f:
+        if f.attrs.get("file_type") == "faultgen-lives":
+            return int(np.unique(f["labels"]["trajectory"][()]).size)
         return int(f["label"].shape[0])
 
 
