@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .errors import ConfigError
+from .validation import refuse
 
 
 def _keyword_overrides(overrides: Mapping[str, Any] | None, keys: Mapping[str, Any]) -> dict[str, Any]:
@@ -174,7 +175,7 @@ def evaluate(model: str | Path, index: str | Path | None = None, *, cwru: str | 
     if index is not None and cwru is not None:
         raise ConfigError("evaluate: give the records as index= or cwru=, not both")
     if stride is not None and stride < 1:
-        raise ConfigError(f"stride = {stride}: must be at least 1")
+        raise refuse("stride", stride, "an integer >= 1")
     if index is not None:
         if channel is not None:
             raise ConfigError("channel selects a CWRU sensor; an index names each record's array itself")

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from .errors import ConfigError
+from .validation import refuse
 
 MIN_TURNS = 8.0
 """Shaft turns a window must hold at the slowest speed (the module docstring)."""
@@ -450,7 +451,7 @@ def init(index: str | Path, bearing: str | None = None, out: str | Path | None =
     from .realdata.source import IndexSource
 
     if records_per_class < 1:
-        raise ConfigError(f"--records {records_per_class}: must be at least 1")
+        raise refuse("--records", records_per_class, "an integer >= 1")
     if line_hz not in (50, 60):
         raise ConfigError(f"--line-hz {line_hz:g}: a supply is 50 or 60 Hz")
     idx = read_index(index)

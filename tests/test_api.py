@@ -185,7 +185,7 @@ def test_train_evaluate_and_adapt_are_the_commands(tmp_path):
 def test_the_python_functions_refuse_as_the_commands_do(tmp_path):
     with pytest.raises(ConfigError, match=r"^epochz=1: unknown training option \(did you mean 'epochs'\?\)$"):
         generator.train(tmp_path, None, options={"epochz": 1})
-    with pytest.raises(ConfigError, match="stride = 0: must be at least 1"):
+    with pytest.raises(ConfigError, match="stride = 0: must be an integer >= 1"):
         generator.evaluate(tmp_path / "m.pt", tmp_path / "i.csv", stride=0)
     with pytest.raises(ConfigError, match="channel selects a CWRU sensor"):
         generator.evaluate(tmp_path / "m.pt", tmp_path / "i.csv", channel="DE")

@@ -177,7 +177,7 @@ def test_refusals_write_nothing(reference, spec, tmp_path):
     assert bad.returncode == 2 and "bearing.nope: unknown key" in bad.stderr and not out.exists()
     with pytest.raises(ConfigError, match="holds a corpus of a different config"):
         corpus.simulate_corpus(spec, reference, LIVES + 1, lives_per_shard=PER_SHARD, resume=True)
-    with pytest.raises(ConfigError, match="--lives-per-shard 0: must be at least 1"):
+    with pytest.raises(ConfigError, match="--lives-per-shard 0: must be an integer >= 1"):
         corpus.simulate_corpus(spec, out, 2, lives_per_shard=0)
     with pytest.raises(ConfigError, match="--resume and --overwrite: give one"):
         corpus.simulate_corpus(spec, out, 2, resume=True, overwrite=True)

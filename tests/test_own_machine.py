@@ -174,7 +174,7 @@ def test_init_refuses_in_one_line(tmp_path, monkeypatch, capsys):
             f"({rule.describe()}; at least 8 turns at the slowest speed): give longer records") in err
     assert not Path("m.toml").exists() and not Path("m.train.toml").exists()  # nothing half-written
     assert "neither a preset" in one_line_error(capsys, args + ["--bearing", "nosuch.toml"])
-    assert "--records 0: must be at least 1" in one_line_error(capsys, args + ["--bearing", "cwru-6205-2rs",
+    assert "--records 0: must be an integer >= 1" in one_line_error(capsys, args + ["--bearing", "cwru-6205-2rs",
                                                                                "--records", "0"])
     index.write_text(index.read_text().replace("inner_race", "spalled"))
     assert "row 3 (rec1.mat): label 'spalled' is not one of" in one_line_error(capsys, args + ["--bearing",

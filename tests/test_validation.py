@@ -185,3 +185,24 @@ def test_the_training_and_adaptation_config_hashes_are_unchanged():
         "e6d519fa664d265c723cf93ed962036be18393de5933c19ae76c388195a5249c"
     assert canonical_sha256(dataclasses.asdict(AdaptConfig())) == \
         "6a1cee9611399501a25030f52fabc776c597dd497cc49446818e7d289731251d"
+
+
+@pytest.mark.parametrize("argv", [
+    ["train", "--data", "D", "--out", "M.pt", "--threads", "0"],
+    ["adapt", "--model", "M.pt", "--cwru", "D", "--out", "A.pt", "--threads", "0"],
+    ["evaluate", "--model", "M.pt", "--cwru", "D", "--stride", "0"],
+    ["life", "simulate", "configs/pronostia.toml", "--out", "L", "--lives", "0"],
+    ["life", "simulate", "configs/pronostia.toml", "--out", "L", "--lives", "2", "--jobs", "0"],
+], ids=lambda a: f"{a[0]}-{a[-2]}")
+def test_command_line_counts_are_refused_in_the_same_sentence(argv, tmp_path, monkeypatch, capsys):
+    from generator.cli import main
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    argv = [str(tmp_path / a) if a in ("D", "M.pt", "A.pt", "L") else a for a in argv]
+    (tmp_path / "D").mkdir()
+    if "--model" in argv:
+        (tmp_path / "M.pt").write_bytes(b"")
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"faultgen: error: {argv[-2]} 0: must be an integer >= 1"
+    assert not (tmp_path / "L").exists() and not (tmp_path / "A.pt").exists()

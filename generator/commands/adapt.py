@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..validation import refuse
+
 HELP = "adapt a trained model to unlabelled records of the target machine (AdaBN, self-training, CORAL)"
 
 
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.threads is not None:
         if args.threads < 1:
-            raise ConfigError(f"--threads {args.threads}: must be at least 1")
+            raise refuse("--threads", args.threads, "an integer >= 1")
         torch.set_num_threads(args.threads)
     classes = None if args.classes is None else tuple(c.strip() for c in args.classes.split(","))
     guard = {k: v for k, v in (("guard_confidence", args.guard_confidence),

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..validation import refuse
+
 HELP = ("evaluate a trained model on real records (window and record accuracy, confusion matrix); a RUL model on "
         "run-to-failure runs (PHM 2012 score, alpha-lambda accuracy)")
 
@@ -84,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from ..realdata.cwru import default_dir
 
     if args.stride is not None and args.stride < 1:
-        raise ConfigError(f"--stride {args.stride}: must be at least 1")
+        raise refuse("--stride", args.stride, "an integer >= 1")
     if args.abstain_below is not None and not 0 <= args.abstain_below <= 1:
         raise ConfigError(f"--abstain-below {args.abstain_below:g}: a confidence between 0 and 1")
     if args.temperature is not None and not args.temperature > 0:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..validation import refuse
+
 HELP = "simulated bearing lives run to failure (simulate) and their likeness to real runs (likeness)"
 
 
@@ -65,11 +67,11 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..life import trajectory as tj
 
     if args.lives < 1:
-        raise ConfigError(f"--lives {args.lives}: must be at least 1")
+        raise refuse("--lives", args.lives, "an integer >= 1")
     if args.first < 0:
         raise ConfigError(f"--first {args.first}: must be >= 0")
     if args.jobs < 1:
-        raise ConfigError(f"--jobs {args.jobs}: must be at least 1")
+        raise refuse("--jobs", args.jobs, "an integer >= 1")
     if not Path(args.config).is_file():
         raise ConfigError(f"{args.config}: no such config file")
     spec = tj.load_spec(args.config, _overrides(args))
@@ -175,7 +177,7 @@ def train_rul(args: argparse.Namespace) -> int:
         raise ConfigError("--data LIVES.h5 is required (a file of `faultgen life simulate`; repeatable)")
     if args.threads is not None:
         if args.threads < 1:
-            raise ConfigError(f"--threads {args.threads}: must be at least 1")
+            raise refuse("--threads", args.threads, "an integer >= 1")
         torch.set_num_threads(args.threads)
     values = {}
     for text in args.sets:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..validation import refuse
+
 HELP = "train the fault classifier on corpora (CPU); recipe sim2real (default) or plain"
 
 _ARG_TYPES = {"int": int, "float": float, "str": str, "transform": str}
@@ -88,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.threads is not None:
         if args.threads < 1:
-            raise ConfigError(f"--threads {args.threads}: must be at least 1")
+            raise refuse("--threads", args.threads, "an integer >= 1")
         torch.set_num_threads(args.threads)
     flags = {}
     for key in FIELDS:

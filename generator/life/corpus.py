@@ -40,6 +40,7 @@ from ..errors import ConfigError, DiskFullError
 from ..io import manifest
 from ..io.atomic import is_disk_full, remove_empty
 from ..io.hashing import canonical_json, canonical_sha256, file_sha256
+from ..validation import refuse
 from .trajectory import LifeSpec
 
 KIND = "lives"
@@ -160,7 +161,7 @@ def simulate_corpus(spec: LifeSpec, out_dir: str | Path, lives: int, *, first: i
     for name, value, low in (("--lives", lives, 1), ("--lives-per-shard", lives_per_shard, 1), ("--jobs", jobs, 1),
                              ("--first", first, 0)):
         if int(value) < low:
-            raise ConfigError(f"{name} {value}: must be at least {low}")
+            raise refuse(name, value, f"an integer >= {low}")
     if backend not in BACKENDS:
         raise ConfigError(f"--backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
     out = Path(out_dir)

@@ -37,6 +37,7 @@ import torch
 from torch.utils.data import Dataset
 
 from ..errors import ConfigError
+from ..validation import refuse
 from .runs import Run
 
 COLUMNS = ("trajectory", "t_s", "rul_s", "stage")
@@ -256,7 +257,7 @@ class LifeWindows(_LifeData):
         if not 1 <= self.window <= n:
             raise ConfigError(f"window {self.window}: must be 1 to the snapshot's {n} samples")
         if self.stride < 1:
-            raise ConfigError(f"stride {self.stride}: must be at least 1")
+            raise refuse("stride", self.stride, "an integer >= 1")
         self.windows_per_snapshot = 1 + (n - self.window) // self.stride
 
     def __len__(self) -> int:
@@ -288,9 +289,9 @@ class LifeSequences(_LifeData):
         super().__init__(data, channels, transform)
         self.length, self.step = int(length), int(step)
         if self.length < 1:
-            raise ConfigError(f"length {self.length}: must be at least 1 snapshot")
+            raise refuse("length", self.length, "an integer >= 1")
         if self.step < 1:
-            raise ConfigError(f"step {self.step}: must be at least 1")
+            raise refuse("step", self.step, "an integer >= 1")
         traj = self.labels["trajectory"]
         starts = np.flatnonzero(np.r_[True, traj[1:] != traj[:-1]])
         ends = np.r_[starts[1:], traj.size]

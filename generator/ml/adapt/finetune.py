@@ -12,6 +12,7 @@ import numpy as np
 from ...errors import ConfigError, warn
 from ...io.hashing import file_sha256
 from ...realdata.index import IndexRow, RecordIndex, read_index
+from ...validation import refuse
 from .common import ADAPT_KEY, _warn_inputs, derived_model_file, members, relative_path, warn_retired
 
 
@@ -52,7 +53,7 @@ def finetune(model_path: str | Path, index, out: str | Path | None, shots: int |
     from ..train import Corpus, RandomWindows, class_weight_tensor, fit
 
     if shots is not None and (isinstance(shots, bool) or shots < 1):
-        raise ConfigError(f"--shots {shots}: must be at least 1")
+        raise refuse("--shots", shots, "an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed {seed}: must be an integer >= 0")
     ckpt, model = load_checkpoint(model_path)
