@@ -481,7 +481,7 @@ ERRORS = [
      "sweep point 1 (fault.type='outer_race', fault.size_mm=9.0): fault.size_mm = 9 mm is not smaller than the ball"),
     ("[sweep]\nsignal.fs_hz = [12000, 24000]", "sweep.signal.fs_hz: signal.fs_hz cannot be swept"),
     ("[sweep]\nsignal.duration_s = [1, 2]", "sweep.signal.duration_s: signal.duration_s cannot be swept"),
-    ("[sweep]\nsignal.snr_db = {uniform = [10, 0]}", "sweep.signal.snr_db: uniform = [10, 0] needs low < high"),
+    ("[sweep]\nsignal.snr_db = {uniform = [10, 0]}", "sweep.signal.snr_db.uniform = [10, 0]: must be [low, high] with low < high"),
     ("[sweep]\nsignal.snr_db = {uniform = [0, 10]}", "records: random draws (signal.snr_db) need `records = N`"),
     ("[sweep]\noperating.speed_rpm = {start = 1000, stop = 2000}", "a range is {start, stop, num}"),
     ("[sweep.zip]\noperating.speed_rpm = [1797, 1772]\noperating.radial_load_n = [0, 1, 2]",

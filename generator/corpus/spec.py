@@ -44,6 +44,7 @@ from ..config import parse_override, read_toml
 from ..errors import ConfigError
 from ..io.hashing import canonical_json, canonical_sha256
 from ..params import BY_KEY, SECTIONS, Param, lookup
+from ..validation import refuse
 
 DEFAULT_SHARD_SIZE = 32
 TOP_KEYS = ("name", "description", "seed", "repeats", "records", "shard_size", "on_invalid", "static", "sweep")
@@ -170,7 +171,7 @@ class SweepSpec:
 
 def _check_count(where: str, value: Any, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ConfigError(f"{where}: expected an integer >= {low}, got {value!r}")
+        raise refuse(where, value, f"an integer >= {low}")
     return value
 
 
@@ -219,10 +220,10 @@ def _grid_values(key: str, param: Param, value: Any, where: str) -> list[Any]:
     start, stop, log = value["start"], value["stop"], value.get("log", False)
     for name, v in (("start", start), ("stop", stop)):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ConfigError(f"{where}.{name}: expected a number, got {v!r}")
+            raise refuse(f"{where}.{name}", v, "a number")
     if log:
         if start <= 0 or stop <= 0:
-            raise ConfigError(f"{where}: a log range needs start and stop > 0")
+            raise refuse(where, value, "a range with start and stop > 0 (log = true)")
         raw = np.geomspace(start, stop, num)
     else:
         raw = np.linspace(start, stop, num)
@@ -239,12 +240,12 @@ def _draw(key: str, param: Param, value: Mapping, where: str) -> Draw:
     if param.kind != "float":
         raise ConfigError(f"{where}: {kind} draws need a real-valued key; use choice = [...]")
     if len(args) != 2:
-        raise ConfigError(f"{where}: {kind} = [low, high] takes two numbers, got {args!r}")
+        raise refuse(f"{where}.{kind}", args, "two numbers [low, high]")
     low, high = (_checked(param, v, where) for v in args)
     if not low < high:
-        raise ConfigError(f"{where}: {kind} = [{low:g}, {high:g}] needs low < high")
+        raise refuse(f"{where}.{kind}", args, "[low, high] with low < high")
     if kind == "loguniform" and low <= 0:
-        raise ConfigError(f"{where}: loguniform needs low > 0, got {low:g}")
+        raise refuse(f"{where}.loguniform", args, "[low, high] with low > 0")
     return Draw(key, kind, (low, high))
 
 
