@@ -118,15 +118,16 @@ class Recording:
         self.benchmark, self.data = benchmark, {}
 
 
-def document(benchmark: str, argv: list[str], figures: dict, data, started: dict) -> dict:
-    """The JSON record: the benchmark, its command line, the provenance, the figures, then the benchmark's own
-    results (a list of rows as ``rows``)."""
+def document(benchmark: str, argv: list[str], text: str, data, started: dict) -> dict:
+    """The JSON record: the benchmark, its command line, the provenance, the figures, the lines it printed
+    (``printed``: a figure printed on several lines, such as one line per target, is read from them), then
+    the benchmark's own results (a list of rows as ``rows``)."""
     data = {"rows": data} if isinstance(data, list) else dict(data)
-    clash = {"benchmark", "command", "figures", *started} & set(data)
+    clash = {"benchmark", "command", "figures", "printed", *started} & set(data)
     if clash:
         raise ValueError(f"{benchmark}: its results use the record's own keys {sorted(clash)}")
     return {"benchmark": benchmark, "command": " ".join(["python", benchmark, *argv]), **started,
-            "figures": figures, **data}
+            "figures": parse_figures(text), "printed": text.splitlines(), **data}
 
 
 @contextmanager
@@ -147,7 +148,7 @@ def recording(path: str | Path | None, benchmark: str, argv: list[str] | None = 
 
     started["versions"] = versions()  # the libraries the run imported
     argv = sys.argv[1:] if argv is None else argv
-    write_json(document(benchmark, argv, parse_figures(tee.buffer_.getvalue()), rec.data, started), path)
+    write_json(document(benchmark, argv, tee.buffer_.getvalue(), rec.data, started), path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     import numba, numpy, scipy  # noqa: E401,F401  (the versions the benchmark ran with: this interpreter's)
 
     started["versions"] = versions()
-    write_json(document(command[0], command[1:], parse_figures("".join(text)), data, started), out)
+    write_json(document(command[0], command[1:], "".join(text), data, started), out)
     return 0
 
 
