@@ -14,9 +14,9 @@ The shards hold white noise in the default corpus's layout (its plan: records, c
 size), written through ``generator.io.write_records`` with a manifest (``ManifestLedger``): hashing and
 flushing cost depend on the bytes, not on what they hold.
 
-    .venv/bin/python benchmarks/bench_integrity.py [--dir DIR] [--config configs/default.toml] [--sim-records 4]
+    .venv/bin/python benchmarks/bench_integrity.py [--dir DIR] [--config configs/default.toml] [--sim-records 4] [--json FILE]
 
-Prints ``name=value`` lines.
+Prints ``name=value`` lines; ``--json FILE`` writes them with the commit, date and machine (:mod:`benchmarks.results`).
 """
 
 from __future__ import annotations
@@ -103,7 +103,15 @@ def main() -> None:
     ap.add_argument("--config", default="configs/default.toml")
     ap.add_argument("--dir", default=None, help="folder for the corpora (default: a temporary folder)")
     ap.add_argument("--sim-records", type=int, default=4, help="records simulated to scale the publish cost")
+    ap.add_argument("--json", help="write the figures here, with the commit, date and machine")
     args = ap.parse_args()
+    from benchmarks.results import recording
+
+    with recording(args.json, "benchmarks/bench_integrity.py"):
+        measure(args)
+
+
+def measure(args) -> None:
     lay = layout(args.config)
     root = Path(tempfile.mkdtemp(prefix="bench-integrity-", dir=args.dir))
     try:

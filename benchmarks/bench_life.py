@@ -2,10 +2,11 @@
 the failure criterion) beside the single-record times measured in the same run, and the projected
 time of 1,000 lives on 2 cores.  Prints name=value lines.
 
-    python benchmarks/bench_life.py [--config configs/pronostia.toml] [--lives 4] [--repeats 20]
+    python benchmarks/bench_life.py [--config configs/pronostia.toml] [--lives 4] [--repeats 20] [--json FILE]
 
 The projection assumes the lives split evenly over 2 workers (lives are independent) and the mean
-life length of the lives timed here.
+life length of the lives timed here.  ``--json FILE`` writes the figures with the commit, date and machine
+(:mod:`benchmarks.results`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,16 @@ def main(argv=None) -> int:
     ap.add_argument("--config", type=Path, default=root / "configs" / "pronostia.toml")
     ap.add_argument("--lives", type=int, default=4)
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--json", help="write the figures here, with the commit, date and machine")
     args = ap.parse_args(argv)
+    sys.path.insert(0, str(root))
+    from benchmarks.results import recording
+
+    with recording(args.json, "benchmarks/bench_life.py", argv):
+        return measure(args)
+
+
+def measure(args) -> int:
 
     from generator import config as fg_config
     from generator.api import simulate
