@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Iterator
 
 ROOT = Path(__file__).resolve().parents[1]
-FIGURE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*=\S+")
+FIGURE = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*=\S+")  # a name may hold dots: Bearing1_1.life_s=28030
 SOURCE_FOLDERS = ("generator", "benchmarks", "configs")  # what a figure depends on
 
 
