@@ -51,4 +51,8 @@ nav:
       - Sim-to-real: validation/sim-to-real.md
       - Adaptation: validation/adaptation.md
       - Cost: validation/cost.md
+      - Predictions on the CWRU records: validation/predictions.md
+      - Prognostics on the PRONOSTIA runs: validation/prognostics.md
+      - Integrity, what the checks cost: validation/integrity.md
+      - Your own machine, on three rigs: validation/own-machine.md
   - Changelog: changelog.md

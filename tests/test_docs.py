@@ -56,13 +56,25 @@ def test_every_result_says_which_commit_date_and_machine_produced_it():
 
 def test_a_missing_result_gives_its_command_not_a_figure(tmp_path):
     """With no results at all every page says how to measure, and holds no figure of its own."""
-    from benchmarks.render_docs import COMMANDS, render
+    from benchmarks.render_docs import COMMANDS, PAGE_LIST, render
 
     pages = render(tmp_path)
-    for name in ("table2.md", "likeness.md", "adaptation.md", "cost.md"):
+    for name in ("table2.md", "likeness.md", "adaptation.md", "cost.md", "predictions.md", "prognostics.md",
+                 "integrity.md", "own-machine.md"):
         assert "Not measured in this tree" in pages[name]
         assert not re.search(r"\| [\d.]+ \|", pages[name]), name
-    assert COMMANDS["sim2real.json"] in pages["sim-to-real.md"]
+    for page, _, names, _ in PAGE_LIST:
+        for name in names:
+            assert COMMANDS[name] in pages[page], (page, name)
+
+
+def test_every_result_and_command_belongs_to_a_page():
+    """A result file no page reads, or a command no page lists, is a figure that reaches no reader."""
+    from benchmarks.render_docs import COMMANDS, PAGE_LIST, RESULTS
+
+    read = {name for _, _, names, _ in PAGE_LIST for name in names}
+    assert read == set(COMMANDS)
+    assert {f.name for f in RESULTS.glob("*.json")} <= read
 
 
 def test_results_record_the_figure_lines_a_benchmark_prints(tmp_path, capsys):
@@ -114,3 +126,62 @@ def test_the_front_page_and_the_docs_speak_of_the_software_only():
     hits = [f"{f.relative_to(ROOT)}:{i}: {line.strip()[:80]}" for f in files
             for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1) if DEVELOPMENT_WORDS.search(line)]
     assert not hits, hits
+
+
+# The pages of the user guide whose figures live on rendered validation pages: they describe and link.
+PROSE_PAGES = ("predictions.md", "prognostics.md", "own-machine.md", "integrity.md")
+MEASURED = [
+    re.compile(r"(?<![\w.])\d+\.\d{3,}(?![\w.])"),  # a score or a ratio: 0.767, 0.2038
+    re.compile(r"(?<![\w.])\d+\.\d+ ?(?:s|ms|min|h|MB|GB|kB|MB/s|GiB)(?![\w/])"),  # a timing or a size: 28.4 s
+    re.compile(r"(?<![\w.])\d+\.\d+ ?%"),  # a measured share: 96.4 %
+    re.compile(r"\b[a-z][a-z0-9_.]*=[-+]?\d+\.\d+"),  # a benchmark's figure line quoted: ece=0.1269
+]
+PRINTED_LINE = re.compile(r"\s*(?:[A-Za-z_][\w.]*=\S+\s+)*[A-Za-z_][\w.]*=[-+]?\d\S*\s*")  # name=value ... only
+NOT_MEASURED = {  # numbers of the prose pages that no benchmark measures
+    "0.075": "the default of degradation.initiation_life_factor",
+    "0.0004": "the default of degradation.growth_coefficient",
+    "0.001": "PRONOSTIA's quantum in g; the lower bound of a parameter's range",
+    "0.003": "the RUL model's learning rate (RulOptions.lr)",
+    "0.1 s": "the length of a PRONOSTIA snapshot",
+    "0.417": "the lower end of init's anti-alias band, a fraction of the model rate",
+    "0.483": "the upper end of init's anti-alias band and envelope bands, a fraction of the model rate",
+}
+
+
+def typed_figures(text: str) -> list[str]:
+    """The measured-looking figures of a Markdown page typed by hand: scores and ratios of three or more
+    decimals, timings and sizes with decimals, decimal percentages and quoted ``name=value`` figures in the
+    prose, and, in code blocks, lines of ``name=value`` figures only (a benchmark's output pasted); numbers in
+    :data:`NOT_MEASURED` pass."""
+    hits, fence = [], False
+    for i, line in enumerate(text.splitlines(), 1):
+        if line.lstrip().startswith(("```", "~~~")):
+            fence = not fence
+            continue
+        if fence or line.startswith("    "):
+            if PRINTED_LINE.fullmatch(line):
+                hits.append(f"{i}: {line.strip()}")
+            continue
+        found = sorted({m.span() for p in MEASURED for m in p.finditer(line) if m.group(0) not in NOT_MEASURED})
+        hits += [f"{i}: {line[a:b]}" for a, b in found if not any(c <= a and b <= d and (c, d) != (a, b)
+                                                                  for c, d in found)]  # the longest of overlaps
+    return hits
+
+
+def test_the_check_for_typed_figures_finds_them():
+    page = ("Window macro 0.767 at 600 rpm, 28.4 s a life, 96.4 % right (`ece=0.1269`).\n\n"
+            "```text\nadapt_gain_min=-0.0082\n```\n\n    record_accuracy=0.7391\n")
+    assert [h.split(": ", 1)[1] for h in typed_figures(page)] == [
+        "0.767", "28.4 s", "96.4 %", "ece=0.1269", "adapt_gain_min=-0.0082", "record_accuracy=0.7391"]
+    allowed = "a 0.1 s snapshot, 8 turns, 70 % coverage, `--set epochs=6`, T = 2, lr 0.003\n"
+    assert typed_figures(allowed) == []
+
+
+@pytest.mark.parametrize("page", PROSE_PAGES)
+def test_the_user_guide_types_no_measured_figure(page):
+    """Measured figures live on the validation pages, written from the benchmarks' results; the user guide
+    describes and links to them."""
+    hits = typed_figures((ROOT / "docs" / page).read_text(encoding="utf-8"))
+    assert not hits, (f"docs/{page} types measured figures by hand: render them from a benchmark's JSON "
+                      f"(benchmarks/render_docs.py) and link to the page: {hits}")
+
