@@ -2,12 +2,31 @@
 
     python -m benchmarks.render_docs [--results docs/results] [--out docs/validation] [--no-figures]
 
-Reads the files of ``docs/results/`` (each written by a benchmark's ``--json``, with the commit, date and
-machine of its run: :mod:`benchmarks.results`) and writes ``docs/validation/*.md``: every figure and table
-on those pages comes from these files, and each page says which run produced it.  A result that is
-missing is not filled in: its page gives the command that measures it.  It also draws the sim-to-real
-confusion matrix (``docs/figures/sim2real_confusion.png``) from the same results, unless ``--no-figures``.
-``tests/test_docs.py`` fails when a committed page differs from what this writes.
+Reads the files of ``docs/results/`` (each written by a benchmark's ``--json``, or by
+``python -m benchmarks.results OUT.json -- BENCHMARK ARGS`` for a benchmark without one, with the commit, date
+and machine of its run: :mod:`benchmarks.results`) and writes ``docs/validation/*.md``: every figure and
+table on those pages comes from these files, and each page says which run produced it.  A result that is
+missing is not filled in: its page gives the command that measures it (:data:`COMMANDS`).  It also draws the
+sim-to-real confusion matrix (``docs/figures/sim2real_confusion.png``) from the same results, unless
+``--no-figures``.  ``tests/test_docs.py`` fails when a committed page differs from what this writes.
+
+Where the figures of the user guide go.  The pages that explain (predictions, prognostics, integrity, your
+own machine) keep no measured figure: their figures are on validation pages of their own
+(``validation/predictions.md``, ``prognostics.md``, ``integrity.md``, ``own-machine.md``), and the guide
+describes what is measured and links there.  Rendering marked blocks inside the guide's pages was the other
+way; it was not taken because (1) a page that is partly generated is edited by hand and by this command, so
+every hand edit near a block risks a stale-page failure or an overwritten sentence, while a page that is
+wholly generated has one author; (2) the guide's sentences that interpret a figure ("0.127, above its floor
+of 0.077") go stale silently when the benchmark is run again, while a link to a page rendered from the
+latest result cannot; (3) the pages keep one shape, with the run's provenance beside the figures it
+produced, and a test can hold the guide to "no measured figure typed by hand" without exceptions for
+blocks.  The price is one click from the explanation to its figures.
+
+To measure again: run the benchmark's command (:data:`COMMANDS`, listed on ``validation/index.md``) into
+``docs/results/NAME.json``, then this command.  The JSON keeps the benchmark's own format (its ``--json``
+output, or its ``name=value`` lines under ``figures`` and the lines it printed under ``printed``), so a
+benchmark that prints a new figure shows it without a change here (the predictions page lists every figure
+of its run).
 """
 
 from __future__ import annotations
@@ -500,6 +519,10 @@ def num_list(value) -> list[float]:
     return [float(x) for x in str(value).split(",") if x]
 
 
+def yes_no(value) -> str:
+    return "-" if value is None else ("**yes**" if value in (True, "true") else "**no**")
+
+
 def span(values, digits: int = 2) -> str:
     values = [v for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
     return "-" if not values else f"{fmt(min(values), digits)}-{fmt(max(values), digits)}"
@@ -508,8 +531,8 @@ def span(values, digits: int = 2) -> str:
 LIKENESS_FEATURES = [("rms", "RMS"), ("kurtosis", "kurtosis"), ("band_rms_0_1khz", "0-1 kHz"),
                      ("band_rms_1_3khz", "1-3 kHz"), ("band_rms_3_6khz", "3-6 kHz"),
                      ("band_rms_6_12.8khz", "6-12.8 kHz"), ("all", "all")]
-RUL_VARIANTS = [("rul.json", "the default model (`faultgen train --task rul`, age and L10 inputs)"),
-                ("rul_vibration.json", "variant with the vibration inputs (`--set vibration=true`)")]
+RUL_VARIANTS = [("rul.json", "`RUL.pt`: `faultgen train --task rul` with the default options"),
+                ("rul_vibration.json", "`RUL_VIBRATION.pt`: the same with `--set vibration=true`")]
 
 
 def section_real_lives(results: Path) -> list[str]:
@@ -601,22 +624,18 @@ def section_rul(results: Path) -> list[str]:
         if d is not None:
             rows.append([what, str(d.get("model_lives", "-")), f"**{fmt(d.get('phm2012_score'), 4)}**",
                          fmt(d.get("mape"), 2), fmt(d.get("alpha_lambda_accuracy"), 4), fmt(d.get("hi_monotonicity"), 4),
-                         span([r["predicted_rul_s"] for r in d.get("rows", [])], 0)])
+                         span([r["predicted_rul_s"] for r in d.get("rows", [])], 0),
+                         yes_no(d.get("beats_best_constant")), yes_no(d.get("beats_best_proportional"))])
     ref = next((d for _, _, d in docs if d is not None), None)
     if ref is not None:
         rows.append(["best constant, tuned on the answers (same run)", "", fmt(ref.get("best_constant_phm2012_score"), 4),
-                     fmt(ref.get("best_constant_mape"), 2), "", "", fmt(ref.get("best_constant_rul_s"), 0)])
+                     fmt(ref.get("best_constant_mape"), 2), "", "", fmt(ref.get("best_constant_rul_s"), 0), "", ""])
         rows.append(["best RUL = k x age, tuned on the answers (same run)", "",
                      fmt(ref.get("best_proportional_phm2012_score"), 4), fmt(ref.get("best_proportional_mape"), 2), "",
-                     "", ""])
+                     "", "", "", ""])
         parts.append(table(["model", "training lives", "PHM 2012 score", "MAPE (%)", "alpha-lambda accuracy",
-                            "HI monotonicity", "predicted RUL over the cuts (s)"], rows))
-        for name, what, d in docs:
-            if d is None:
-                continue
-            beats = d.get("beats_best_constant") and d.get("beats_best_proportional")
-            parts.append(f"{what[0].upper() + what[1:]}: " + ("**beats both bars**." if beats else
-                         "**does not beat both bars**.") + "\n")
+                            "HI monotonicity", "predicted RUL over the cuts (s)", "beats the best constant",
+                            "beats the best RUL = k x age"], rows))
         runs_ = sorted({r["run"] for _, _, d in docs if d for r in d.get("rows", [])})
         head = ["run"] + [("default" if n == "rul.json" else n[4:-5]) for n, _, d in docs if d]
         body = []
