@@ -503,7 +503,7 @@ def page_predictions(results: Path) -> str:
         met = None if not isinstance(v, (int, float)) else (v >= bar if op == ">=" else v <= bar)
         rows.append([what, f"`{key}` {op} {bar:g}", "-" if v is None else f"`{key}={v}`",
                      "-" if met is None else ("**met**" if met else "**missed**")])
-    parts.append(table(["target", "bar", "figure", ""], rows))
+    parts.append(table(["target", "bar", "figure", "result"], rows))
     parts.append("The same model's adaptation protocols with `faultgen adapt`'s defaults: "
                  "[adaptation](adaptation.md).\n")
     parts.append(provenance(doc, "predictions.json"))
