@@ -185,3 +185,27 @@ def test_the_user_guide_types_no_measured_figure(page):
     assert not hits, (f"docs/{page} types measured figures by hand: render them from a benchmark's JSON "
                       f"(benchmarks/render_docs.py) and link to the page: {hits}")
 
+
+
+@pytest.mark.slow
+def test_the_own_machine_benchmark_records_what_the_path_did(tmp_path):
+    """benchmarks/own_machine.py on rig B, small (2 s records, 4 per class): the figures of its JSON are those
+    of the files the commands wrote, and the rigs' page renders them."""
+    from benchmarks.own_machine import main
+    from benchmarks.render_docs import page_own_machine
+
+    out = tmp_path / "results" / "own_machine_rig_b.json"
+    out.parent.mkdir()
+    assert main(["--rigs", "rig_b", "--seconds", "2", "--records", "4", "--work", str(tmp_path / "w"), "--keep",
+                 "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    f, rig = doc["figures"], doc["rigs"]["rig_b"]
+    res = json.loads((tmp_path / "w" / "rig_b" / "rig.json").read_text())
+    assert f["rig_b.window_macro"] == round(res["macro_accuracy"], 3)
+    assert f["rig_b.windows"] == sum(p["windows"] for p in res["per_record"])
+    assert f["rig_b.corpus_records"] == 4 * len(rig["classes"]) == 12 and f["rig_b.records"] == 18
+    assert f["rig_b.model_fs_hz"] == 25000 and f"window: {f['rig_b.window']} samples" in "\n".join(rig["init_output"])
+    assert all(f[f"rig_b.{s}_wall_s"] > 0 for s in ("init", "sweep", "train", "evaluate"))
+    page = page_own_machine(out.parent)
+    assert f"**{f['rig_b.window_macro']:.3f}** ({f['rig_b.windows']} windows)" in page
+    assert "Not measured in this tree: `docs/results/own_machine_rig_a.json`" in page
