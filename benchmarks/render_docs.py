@@ -422,9 +422,15 @@ def printed_rows(doc: dict, first: str) -> list[tuple[dict, list[str]]]:
     return out
 
 
+def figures_of(doc: dict) -> dict:
+    """A result's figures: its ``figures`` (the ``name=value`` lines it printed), else, for a benchmark's own
+    JSON without them, its top-level numbers."""
+    return doc.get("figures") or {k: v for k, v in doc.items() if isinstance(v, (int, float))}
+
+
 def figure_list(doc: dict, skip=()) -> str:
     """Every figure of a result, as printed: the table that keeps a page whole when a benchmark prints more."""
-    rows = [[f"`{k}`", f"`{v}`"] for k, v in doc.get("figures", {}).items() if not any(k.startswith(s) for s in skip)]
+    rows = [[f"`{k}`", f"`{v}`"] for k, v in figures_of(doc).items() if not any(k.startswith(s) for s in skip)]
     return table(["figure", "value"], rows) if rows else ""
 
 
@@ -451,7 +457,7 @@ def page_predictions(results: Path) -> str:
              "16 records at 1797 rpm only ([what was tuned on what](../predictions.md#what-was-tuned-on-what)).\n"]
     if doc is None:
         return "\n".join(parts + [missing("predictions.json")])
-    f = doc["figures"]
+    f = figures_of(doc)
     words = doc.get("command", "").split()
     if "--model" in words[:-1]:
         parts.append(f"Model file `{Path(words[words.index('--model') + 1]).name}`.\n")
@@ -543,7 +549,7 @@ def section_real_lives(results: Path) -> list[str]:
              "(both channels) as a health indicator ([prognostics](../prognostics.md#the-six-real-lives)).\n"]
     if doc is None:
         return parts + [missing("life_real.json")]
-    f = doc["figures"]
+    f = figures_of(doc)
     runs = sorted(doc.get("runs", {}))
     rows = []
     for r in runs:
@@ -589,7 +595,7 @@ def section_bars(results: Path) -> list[str]:
              "run of `benchmarks/life_real.py`:\n"]
     if doc is None:
         return parts + [missing("life_real.json")]
-    f = doc["figures"]
+    f = figures_of(doc)
     rows = [["constant RUL", f"{fmt(f.get('best_constant_rul_s'), 0)} s",
              f"**{fmt(f.get('best_constant_phm2012_score'), 4)}**", fmt(f.get("best_constant_mape"), 2),
              fmt(f.get("best_constant_alpha_lambda_accuracy"), 4),
@@ -683,7 +689,7 @@ def section_life_cost(results: Path) -> list[str]:
              "below.\n"]
     if doc is None:
         return parts + [missing("life_cost.json")]
-    f = doc["figures"]
+    f = figures_of(doc)
     parts.append(table(["figure", "value", "what"], [[f"`{k}`", str(f[k]), what] for k, what in LIFE_COST if k in f]))
     parts.append(provenance(doc, "life_cost.json"))
     return parts
@@ -698,7 +704,7 @@ def section_life_likeness(results: Path) -> list[str]:
              "simulated median)|` (0: the same; ln 2: a factor 2).\n"]
     if doc is None:
         return parts + [missing("life_likeness.json")]
-    f = doc["figures"]
+    f = figures_of(doc)
     runs = sorted({k.split(".")[1] for k in f if k.startswith("likeness.") and not k.startswith("likeness.mean.")})
     rows = [[r, *(fmt(f.get(f"likeness.{r}.{k}_mean_abs_log_ratio")) for k, _ in LIKENESS_FEATURES)] for r in runs]
     rows.append(["mean", *(fmt(f.get(f"likeness.mean.{k}_mean_abs_log_ratio")) for k, _ in LIKENESS_FEATURES)])
@@ -746,7 +752,7 @@ def page_integrity(results: Path) -> str:
              "corpus was just written, so it is read from the page cache.\n"]
     if doc is None:
         return "\n".join(parts + [missing("integrity.json")])
-    f = doc["figures"]
+    f = figures_of(doc)
     mb = f.get("corpus_bytes", 0) / 1e6
     parts.append(f"The corpus: {f.get('corpus_records', '-')} records in {f.get('corpus_shards', '-')} shards, "
                  f"{fmt(mb, 0)} MB.\n")
@@ -799,7 +805,7 @@ def page_own_machine(results: Path) -> str:
     for rig, name, d in docs:
         if d is None:
             continue
-        f = d["figures"]
+        f = figures_of(d)
         spec = d.get("rigs", {}).get(rig, {})
         window = f.get(f"{rig}.window")
         rate = f.get(f"{rig}.model_fs_hz")
@@ -815,8 +821,8 @@ def page_own_machine(results: Path) -> str:
                             "final training accuracy", "window macro", "record accuracy", "wall time, init to evaluate",
                             "CPU time"], rows))
         parts.append("Each command's wall time / CPU time (s):\n")
-        parts.append(table(["rig", *STEPS], [[rig[-1].upper(), *(f"{fmt(d['figures'].get(f'{rig}.{s}_wall_s'), 1)} / "
-                                                                 f"{fmt(d['figures'].get(f'{rig}.{s}_cpu_s'), 1)}"
+        parts.append(table(["rig", *STEPS], [[rig[-1].upper(), *(f"{fmt(figures_of(d).get(f'{rig}.{s}_wall_s'), 1)} / "
+                                                                 f"{fmt(figures_of(d).get(f'{rig}.{s}_cpu_s'), 1)}"
                                                                  for s in STEPS)]
                                              for rig, _, d in docs if d]))
     for rig, name, d in docs:
@@ -824,7 +830,7 @@ def page_own_machine(results: Path) -> str:
         if d is None:
             parts += [title, missing(name)]
             continue
-        f = d["figures"]
+        f = figures_of(d)
         spec = d.get("rigs", {}).get(rig, {})
         parts.append(title)
         if spec.get("by_speed"):
