@@ -43,6 +43,14 @@ def test_the_validation_pages_are_what_the_renderer_writes():
             f"docs/validation/{name} is stale: run `python -m benchmarks.render_docs`")
 
 
+def test_the_figures_the_validation_pages_show_exist():
+    from benchmarks.render_docs import PAGES, render
+
+    for name, text in render().items():
+        for target in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+            assert (PAGES / target).resolve().is_file(), (name, target)
+
+
 def test_every_result_says_which_commit_date_and_machine_produced_it():
     files = sorted((ROOT / "docs" / "results").glob("*.json"))
     assert files
