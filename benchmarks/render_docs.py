@@ -2,12 +2,31 @@
 
     python -m benchmarks.render_docs [--results docs/results] [--out docs/validation] [--no-figures]
 
-Reads the files of ``docs/results/`` (each written by a benchmark's ``--json``, with the commit, date and
-machine of its run: :mod:`benchmarks.results`) and writes ``docs/validation/*.md``: every figure and table
-on those pages comes from these files, and each page says which run produced it.  A result that is
-missing is not filled in: its page gives the command that measures it.  It also draws the sim-to-real
-confusion matrix (``docs/figures/sim2real_confusion.png``) from the same results, unless ``--no-figures``.
-``tests/test_docs.py`` fails when a committed page differs from what this writes.
+Reads the files of ``docs/results/`` (each written by a benchmark's ``--json``, or by
+``python -m benchmarks.results OUT.json -- BENCHMARK ARGS`` for a benchmark without one, with the commit, date
+and machine of its run: :mod:`benchmarks.results`) and writes ``docs/validation/*.md``: every figure and
+table on those pages comes from these files, and each page says which run produced it.  A result that is
+missing is not filled in: its page gives the command that measures it (:data:`COMMANDS`).  It also draws the
+sim-to-real confusion matrix (``docs/figures/sim2real_confusion.png``) from the same results, unless
+``--no-figures``.  ``tests/test_docs.py`` fails when a committed page differs from what this writes.
+
+Where the figures of the user guide go.  The pages that explain (predictions, prognostics, integrity, your
+own machine) keep no measured figure: their figures are on validation pages of their own
+(``validation/predictions.md``, ``prognostics.md``, ``integrity.md``, ``own-machine.md``), and the guide
+describes what is measured and links there.  Rendering marked blocks inside the guide's pages was the other
+way; it was not taken because (1) a page that is partly generated is edited by hand and by this command, so
+every hand edit near a block risks a stale-page failure or an overwritten sentence, while a page that is
+wholly generated has one author; (2) the guide's sentences that interpret a figure ("0.127, above its floor
+of 0.077") go stale silently when the benchmark is run again, while a link to a page rendered from the
+latest result cannot; (3) the pages keep one shape, with the run's provenance beside the figures it
+produced, and a test can hold the guide to "no measured figure typed by hand" without exceptions for
+blocks.  The price is one click from the explanation to its figures.
+
+To measure again: run the benchmark's command (:data:`COMMANDS`, listed on ``validation/index.md``) into
+``docs/results/NAME.json``, then this command.  The JSON keeps the benchmark's own format (its ``--json``
+output, or its ``name=value`` lines under ``figures`` and the lines it printed under ``printed``), so a
+benchmark that prints a new figure shows it without a change here (the predictions page lists every figure
+of its run).
 """
 
 from __future__ import annotations
@@ -15,8 +34,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
+from statistics import mean
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -37,6 +58,22 @@ COMMANDS = {
     "cost.json": "python benchmarks/bench_simulate.py --repeats 7 --json docs/results/cost.json",
     "sweep.json": "python benchmarks/bench_sweep.py --json docs/results/sweep.json",
     "dataloader.json": "python benchmarks/bench_dataloader.py --json docs/results/dataloader.json",
+    "predictions.json": ("python -m benchmarks.results docs/results/predictions.json -- benchmarks/predictions_cwru.py "
+                         "--model M.pt --threads 1"),
+    "life_real.json": ("python -m benchmarks.results docs/results/life_real.json -- benchmarks/life_real.py "
+                       "--runs RUNS --json LIFE_REAL_ROWS.json"),
+    "rul.json": ("python -m benchmarks.results docs/results/rul.json -- benchmarks/rul_pronostia.py "
+                 "--model RUL.pt --runs RUNS --json RUL_ROWS.json"),
+    "rul_vibration.json": ("python -m benchmarks.results docs/results/rul_vibration.json -- benchmarks/rul_pronostia.py "
+                           "--model RUL_VIBRATION.pt --runs RUNS --json RUL_ROWS.json"),
+    "life_cost.json": "python benchmarks/bench_life.py --lives 4 --json docs/results/life_cost.json",
+    "life_likeness.json": ("python -m benchmarks.results docs/results/life_likeness.json -- benchmarks/life_likeness.py "
+                           "--lives 6 --runs RUNS --plot docs/figures/life_likeness.png"),
+    "integrity.json": "python benchmarks/bench_integrity.py --json docs/results/integrity.json",
+    "own_machine_rig_a.json": ("python benchmarks/own_machine.py --rigs rig_a --window-baseline 4096 "
+                               "--json docs/results/own_machine_rig_a.json"),
+    "own_machine_rig_b.json": "python benchmarks/own_machine.py --rigs rig_b --export --json docs/results/own_machine_rig_b.json",
+    "own_machine_rig_c.json": "python benchmarks/own_machine.py --rigs rig_c --json docs/results/own_machine_rig_c.json",
 }
 GENERATED = ("<!-- Generated by `python -m benchmarks.render_docs` from docs/results/*.json; do not edit: "
              "tests/test_docs.py fails when this page differs from what the command writes. -->\n")
@@ -369,12 +406,483 @@ def page_cost(results: Path) -> str:
     return "\n".join(parts)
 
 
+# --- the pages the user guide links to: predictions, prognostics, integrity, own machine ---------------------
+
+def printed_rows(doc: dict, first: str) -> list[tuple[dict, list[str]]]:
+    """The lines of ``doc["printed"]`` whose first figure is ``first=`` (one line per target, say), each as
+    its figures and the indented lines printed under it (the guard's line)."""
+    from benchmarks.results import parse_figures
+
+    out: list[tuple[dict, list[str]]] = []
+    for line in doc.get("printed", []):
+        if line.startswith(f"{first}="):
+            out.append((parse_figures(line), []))
+        elif out and line.startswith(" ") and line.strip():
+            out[-1][1].append(line.strip())
+    return out
+
+
+def figures_of(doc: dict) -> dict:
+    """A result's figures: its ``figures`` (the ``name=value`` lines it printed), else, for a benchmark's own
+    JSON without them, its top-level numbers."""
+    return doc.get("figures") or {k: v for k, v in doc.items() if isinstance(v, (int, float))}
+
+
+def figure_list(doc: dict, skip=()) -> str:
+    """Every figure of a result, as printed: the table that keeps a page whole when a benchmark prints more."""
+    rows = [[f"`{k}`", f"`{v}`"] for k, v in figures_of(doc).items() if not any(k.startswith(s) for s in skip)]
+    return table(["figure", "value"], rows) if rows else ""
+
+
+def sign(value) -> str:
+    return "-" if value is None else f"{value:+.4f}"
+
+
+PREDICTION_BARS = [  # figure, comparison, bar, what the bar says (the targets the figures are held to)
+    ("adapt_gain_min", ">=", -0.01, "adapted never more than 0.01 below source-only, on every target"),
+    ("record_accuracy_at_coverage_0.7", ">=", 0.95, "record accuracy at 70 % coverage, the 46 records"),
+    ("ece", "<=", 0.05, "expected calibration error over the records, the 46"),
+]
+
+
+def page_predictions(results: Path) -> str:
+    doc = load(results, "predictions.json")
+    parts = ["# Predictions on the CWRU records\n", GENERATED,
+             "`benchmarks/predictions_cwru.py` takes one sim-trained model file and measures, on the 46 CWRU "
+             "drive-end records, what [predictions](../predictions.md) describes: `faultgen adapt` with its "
+             "defaults (the label-shift estimate, the class mask, the guard) on each target, beside the same model "
+             "not adapted (window macro accuracy on the target's own records, except the inductive protocol: "
+             "adapted on 1797 rpm, evaluated on 1772 and 1750 rpm); the calibration of the records' probabilities; "
+             "the records' accuracy when the least confident are left uncalled.  The settings were chosen on the "
+             "16 records at 1797 rpm only ([what was tuned on what](../predictions.md#what-was-tuned-on-what)).\n"]
+    if doc is None:
+        return "\n".join(parts + [missing("predictions.json")])
+    f = figures_of(doc)
+    words = doc.get("command", "").split()
+    if "--model" in words[:-1]:
+        parts.append(f"Model file `{Path(words[words.index('--model') + 1]).name}`.\n")
+    parts.append("## Adaptation\n")
+    targets = printed_rows(doc, "target")
+    if targets:
+        parts.append(table(["target", "records (adapted on -> evaluated on)", "source-only", "adapted", "gain", "kept"],
+                           [[f"`{t.get('target')}`", str(t.get("records")).replace("->", " -> "), fmt(t.get("source"), 4),
+                             fmt(t.get("adapted"), 4), sign(t.get("gain")), str(t.get("kept", "-"))]
+                            for t, _ in targets]))
+    parts.append(f"Smallest gain over the targets (`adapt_gain_min=`): **{sign(f.get('adapt_gain_min'))}**; mean "
+                 f"(`adapt_gain_mean=`): {sign(f.get('adapt_gain_mean'))}.\n")
+    guards = [(t.get("target"), g) for t, lines in targets for g in lines if g.startswith("guard:")]
+    if guards:
+        parts.append("What the guard printed on each target:\n")
+        parts.append("```text\n" + "\n".join(f"{name}: {g}" for name, g in guards) + "\n```\n")
+    parts.append("## Calibration\n")
+    parts.append(f"Temperature {f.get('temperature', '-')}; expected calibration error over the records by the "
+                 f"reported estimator (equal-mass bins, monotone sweep"
+                 + (f": {f['ece_bins']} bins" if "ece_bins" in f else "") + ") and by 10 equal-width bins:\n")
+    rows = []
+    for label, key in (("equal-mass, monotone sweep (`ece`)", "ece"), ("10 equal-width bins", "ece_equal_width_10")):
+        if key in f:
+            rows.append([label, fmt(f.get(key), 4), fmt(f.get(f"{key}_1772_1750"), 4),
+                         fmt(f.get(f"{key}_uncalibrated"), 4), fmt(f.get(f"{key}_if_calibrated_mean"), 4)])
+    parts.append(table(["estimator", "the 46 records", "the 30 at 1772 and 1750 rpm", "temperature 1 (baseline)",
+                        "a calibrated model, same probabilities (the sampling floor)"], rows))
+    if "ece_windows" in f:
+        parts.append(f"Over windows (`ece_windows=`): {fmt(f['ece_windows'], 4)}.\n")
+    parts.append("## Abstention\n")
+    cov = sorted(((float(k.rsplit("_", 1)[1]), v) for k, v in f.items()
+                  if re.fullmatch(r"record_accuracy_at_coverage_[\d.]+", k)))
+    if cov:
+        parts.append("Records called in order of confidence: the accuracy of those called at each share called (the "
+                     "46 records):\n")
+        parts.append(table(["coverage", *(f"{c:g}" for c, _ in cov)], [["record accuracy", *(fmt(v, 4) for _, v in cov)]]))
+    rows = [[label, fmt(f[key], 4)] for label, key in (
+        ("at 0.7 coverage, the 30 records at 1772 and 1750 rpm", "record_accuracy_at_coverage_0.7_1772_1750"),
+        ("at 0.7 coverage, the majority's vote share as the confidence (baseline)",
+         "record_accuracy_at_coverage_0.7_vote_share"),
+        ("share of the records whose call's kinematic line is visible", "coverage_line_visible"),
+        ("record accuracy of those calls", "record_accuracy_line_visible")) if key in f]
+    if rows:
+        parts.append(table(["figure", "value"], rows))
+    parts.append("## Against the targets\n")
+    rows = []
+    for key, op, bar, what in PREDICTION_BARS:
+        v = f.get(key)
+        met = None if not isinstance(v, (int, float)) else (v >= bar if op == ">=" else v <= bar)
+        rows.append([what, f"`{key}` {op} {bar:g}", "-" if v is None else f"`{key}={v}`",
+                     "-" if met is None else ("**met**" if met else "**missed**")])
+    parts.append(table(["target", "bar", "figure", "result"], rows))
+    parts.append("The same model's adaptation protocols with `faultgen adapt`'s defaults: "
+                 "[adaptation](adaptation.md).\n")
+    parts.append(provenance(doc, "predictions.json"))
+    parts.append("## Every figure of the run, as printed\n")
+    parts.append(figure_list(doc))
+    return "\n".join(parts)
+
+
+def num_list(value) -> list[float]:
+    """A figure printed as comma-separated numbers (``1.2,3.4``; one number reads as itself)."""
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    return [float(x) for x in str(value).split(",") if x]
+
+
+def yes_no(value) -> str:
+    return "-" if value is None else ("**yes**" if value in (True, "true") else "**no**")
+
+
+def span(values, digits: int = 2) -> str:
+    values = [v for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    return "-" if not values else f"{fmt(min(values), digits)}-{fmt(max(values), digits)}"
+
+
+LIKENESS_FEATURES = [("rms", "RMS"), ("kurtosis", "kurtosis"), ("band_rms_0_1khz", "0-1 kHz"),
+                     ("band_rms_1_3khz", "1-3 kHz"), ("band_rms_3_6khz", "3-6 kHz"),
+                     ("band_rms_6_12.8khz", "6-12.8 kHz"), ("all", "all")]
+RUL_VARIANTS = [("rul.json", "`RUL.pt`: `faultgen train --task rul` with the default options"),
+                ("rul_vibration.json", "`RUL_VIBRATION.pt`: the same with `--set vibration=true`")]
+
+
+def section_real_lives(results: Path) -> list[str]:
+    doc = load(results, "life_real.json")
+    parts = ["## The six real lives\n",
+             "`benchmarks/life_real.py` reads the six PRONOSTIA learning runs and measures each life against ISO "
+             "281's L10 (C = 4000 N), the failure criterion (the challenge's 20 g) in the data, and the raw RMS "
+             "(both channels) as a health indicator ([prognostics](../prognostics.md#the-six-real-lives)).\n"]
+    if doc is None:
+        return parts + [missing("life_real.json")]
+    f = figures_of(doc)
+    runs = sorted(doc.get("runs", {}))
+    rows = []
+    for r in runs:
+        row = doc["runs"][r]
+        cond = row.get("condition")
+        sustained = f.get(f"{r}.sustained_3of5_over_20g_life_fraction")
+        rows.append([r, f"{fmt(cond[0], 0)} rpm, {fmt(cond[1], 0)} N" if cond else "-", fmt(row["life_s"], 0),
+                     fmt(f.get(f"{r}.iso281_l10_s"), 0), fmt(f.get(f"{r}.life_over_l10")),
+                     fmt(f.get(f"{r}.first_peak_over_20g_life_fraction")), str(row["snapshots_over_threshold"]),
+                     "never" if sustained == "nan" else fmt(sustained), fmt(row["last_peak_g"], 2),
+                     fmt(f.get(f"{r}.rms_both_last_snapshot")), fmt(f.get(f"{r}.rms_both_median_after_0.99_life")),
+                     fmt(f.get(f"{r}.hi_rms_monotonicity"), 4), fmt(f.get(f"{r}.hi_rms_time_correlation"))])
+    parts.append(table(["run", "condition", "life (s)", "ISO 281 L10 (s)", "life / L10",
+                        "first peak > 20 g (fraction of life)", "snapshots > 20 g",
+                        "3 of 5 consecutive > 20 g (fraction of life)", "last snapshot peak (g)",
+                        "last snapshot RMS (g)", "median RMS, last 1 % of life (g)", "RMS monotonicity",
+                        "\\|corr(RMS, t)\\|"], rows))
+    parts.append(f"Across the six: median life / L10 `life_over_l10_median={f.get('life_over_l10_median')}`, so "
+                 f"`initiation_factor_implied={f.get('initiation_factor_implied')}` (median life / L10 over ISO "
+                 f"281's a1(0.5)); raw RMS as a health indicator: monotonicity "
+                 f"`hi_rms_monotonicity_mean={f.get('hi_rms_monotonicity_mean')}`, trendability "
+                 f"`hi_rms_trendability={f.get('hi_rms_trendability')}`.\n")
+    rows = []
+    for r in runs:
+        row = doc["runs"][r]
+        for ch in ("horizontal", "vertical"):
+            if f"rms_{ch}" in row:
+                rows.append([r, ch, " ".join(fmt(v, 2) for v in row[f"rms_{ch}"]),
+                             f"{fmt(row[f'kurtosis_{ch}'][0], 2)} / {fmt(row[f'kurtosis_{ch}'][-1], 2)}"])
+    if rows:
+        parts.append("RMS (g) by tenth of life, and kurtosis in the first / last tenth, per run and channel (the "
+                     "band RMS by tenth are in `docs/results/life_real.json`):\n")
+        parts.append(table(["run", "channel", "RMS by tenth of life (g)", "kurtosis, first / last tenth"], rows))
+    parts.append(provenance(doc, "life_real.json"))
+    return parts
+
+
+def section_bars(results: Path) -> list[str]:
+    doc = load(results, "life_real.json")
+    parts = ["## The bars a prognostic model must clear\n",
+             "The truncation protocol of `generator/life/baselines.py` (each run cut at 0.1, ..., 0.9 of its life, "
+             "each cut once in the mean score), and the two trivial predictors tuned on the answers, from the same "
+             "run of `benchmarks/life_real.py`:\n"]
+    if doc is None:
+        return parts + [missing("life_real.json")]
+    f = figures_of(doc)
+    rows = [["constant RUL", f"{fmt(f.get('best_constant_rul_s'), 0)} s",
+             f"**{fmt(f.get('best_constant_phm2012_score'), 4)}**", fmt(f.get("best_constant_mape"), 2),
+             fmt(f.get("best_constant_alpha_lambda_accuracy"), 4),
+             fmt(f.get("leave_one_run_out_constant_phm2012_score"), 4)],
+            ["RUL = k x age", f"k = {fmt(f.get('best_proportional_factor'), 4)}",
+             f"**{fmt(f.get('best_proportional_phm2012_score'), 4)}**", fmt(f.get("best_proportional_mape"), 2),
+             fmt(f.get("best_proportional_alpha_lambda_accuracy"), 4),
+             fmt(f.get("leave_one_run_out_proportional_phm2012_score"), 4)],
+            ["exact answers (the score's top, same code)", "", fmt(f.get("perfect_predictor_phm2012_score"), 4),
+             "", "", ""]]
+    parts.append(f"{f.get('truncated_cases', '-')} cuts.\n")
+    parts.append(table(["predictor", "tuned value", "PHM 2012 score", "MAPE (%)", "alpha-lambda accuracy (alpha 0.2)",
+                        "tuned on 5 runs, scored on the 6th"], rows))
+    cuts = sorted((float(k.rsplit("_", 1)[1]), v) for k, v in f.items()
+                  if k.startswith("best_constant_phm2012_score_at_cut_"))
+    if cuts:
+        parts.append("The best constant's score at each cut:\n")
+        parts.append(table(["cut", *(f"{c:g}" for c, _ in cuts)], [["PHM 2012 score", *(fmt(v, 4) for _, v in cuts)]]))
+    return parts
+
+
+def section_rul(results: Path) -> list[str]:
+    parts = ["## The RUL model on the six learning runs\n",
+             "`benchmarks/rul_pronostia.py` scores a model file on the same 54 cuts, beside the two bars "
+             "computed again in the same run.  Choosing between variants on these runs makes the chosen one's "
+             "figure optimistic by that choice ([what was tuned on what](../prognostics.md#what-was-tuned-on-what)).\n"]
+    docs = [(name, what, load(results, name)) for name, what in RUL_VARIANTS]
+    if docs[0][2] is None:
+        parts.append(missing("rul.json"))
+    rows = []
+    for name, what, d in docs:
+        if d is not None:
+            rows.append([what, str(d.get("model_lives", "-")), f"**{fmt(d.get('phm2012_score'), 4)}**",
+                         fmt(d.get("mape"), 2), fmt(d.get("alpha_lambda_accuracy"), 4), fmt(d.get("hi_monotonicity"), 4),
+                         span([r["predicted_rul_s"] for r in d.get("rows", [])], 0),
+                         yes_no(d.get("beats_best_constant")), yes_no(d.get("beats_best_proportional"))])
+    ref = next((d for _, _, d in docs if d is not None), None)
+    if ref is not None:
+        rows.append(["best constant, tuned on the answers (same run)", "", fmt(ref.get("best_constant_phm2012_score"), 4),
+                     fmt(ref.get("best_constant_mape"), 2), "", "", fmt(ref.get("best_constant_rul_s"), 0), "", ""])
+        rows.append(["best RUL = k x age, tuned on the answers (same run)", "",
+                     fmt(ref.get("best_proportional_phm2012_score"), 4), fmt(ref.get("best_proportional_mape"), 2), "",
+                     "", "", "", ""])
+        parts.append(table(["model", "training lives", "PHM 2012 score", "MAPE (%)", "alpha-lambda accuracy",
+                            "HI monotonicity", "predicted RUL over the cuts (s)", "beats the best constant",
+                            "beats the best RUL = k x age"], rows))
+        runs_ = sorted({r["run"] for _, _, d in docs if d for r in d.get("rows", [])})
+        head = ["run"] + [("default" if n == "rul.json" else n[4:-5]) for n, _, d in docs if d]
+        body = []
+        for run in runs_:
+            body.append([run] + [fmt(mean(r["accuracy"] for r in d["rows"] if r["run"] == run), 4)
+                                 for _, _, d in docs if d])
+        parts.append("PHM 2012 score per run (the mean over its nine cuts):\n")
+        parts.append(table(head, body))
+        d = docs[0][2] or ref
+        parts.append("Each cut of the default model (`rul.json`" + ("" if docs[0][2] else ": missing; the variant's")
+                     + "):\n")
+        parts.append(table(["run", "cut", "t_cut (s)", "actual RUL (s)", "predicted RUL (s)", "A"],
+                           [[r["run"], "-" if r.get("cut_fraction") is None else fmt(r["cut_fraction"], 1),
+                             fmt(r["t_cut_s"], 0), fmt(r["actual_rul_s"], 0), fmt(r["predicted_rul_s"], 0),
+                             fmt(r["accuracy"], 4)] for r in d.get("rows", [])]))
+    for name, _, d in docs:
+        if d is not None:
+            parts.append(provenance(d, name))
+        elif name != "rul.json":
+            parts.append(missing(name))
+    return parts
+
+
+LIFE_COST = [  # figure, what
+    ("single_record_s_healthy", "one snapshot record, healthy (`generator.simulate`, s)"),
+    ("single_record_s_spall_1mm", "the same, a 1 mm spall (s)"),
+    ("kernel_record_s_healthy", "healthy, kernel and its preparation only (`simulate_raw`, s)"),
+    ("kernel_record_s_spall_1mm", "1 mm spall, kernel and its preparation only (s)"),
+    ("lives", "lives timed"),
+    ("snapshots_per_life_mean", "snapshots per life, mean"),
+    ("life_s_mean", "life, mean (s)"),
+    ("trajectory_s_per_simulated_life", "seconds per simulated life"),
+    ("trajectory_s_per_snapshot", "seconds per snapshot within a life"),
+    ("projected_1000_lives_2_cores_min", "1,000 lives on 2 cores, projected (min)"),
+    ("target_1000_lives_2_cores_min", "the target (min)"),
+]
+
+
+def section_life_cost(results: Path) -> list[str]:
+    doc = load(results, "life_cost.json")
+    parts = ["## Cost of a simulated life\n",
+             "`benchmarks/bench_life.py`: lives of `configs/pronostia.toml` simulated one after the other, beside "
+             "the single-record times of the same run; the projection splits the lives evenly over 2 workers.  "
+             "A timing depends on what else the machine runs: the load average at the start is in the line "
+             "below.\n"]
+    if doc is None:
+        return parts + [missing("life_cost.json")]
+    f = figures_of(doc)
+    parts.append(table(["figure", "value", "what"], [[f"`{k}`", str(f[k]), what] for k, what in LIFE_COST if k in f]))
+    parts.append(provenance(doc, "life_cost.json"))
+    return parts
+
+
+def section_life_likeness(results: Path) -> list[str]:
+    doc = load(results, "life_likeness.json")
+    parts = ["## Likeness of simulated and real lives\n",
+             "`benchmarks/life_likeness.py` simulates lives of `configs/pronostia.toml` and sets them beside the "
+             "six real runs: each feature reduced to its median in ten bins over the first 98 % of life and one "
+             "over the last 2 %; a run's distance is the mean over bins and both channels of `|ln(real / "
+             "simulated median)|` (0: the same; ln 2: a factor 2).\n"]
+    if doc is None:
+        return parts + [missing("life_likeness.json")]
+    f = figures_of(doc)
+    runs = sorted({k.split(".")[1] for k in f if k.startswith("likeness.") and not k.startswith("likeness.mean.")})
+    rows = [[r, *(fmt(f.get(f"likeness.{r}.{k}_mean_abs_log_ratio")) for k, _ in LIKENESS_FEATURES)] for r in runs]
+    rows.append(["mean", *(fmt(f.get(f"likeness.mean.{k}_mean_abs_log_ratio")) for k, _ in LIKENESS_FEATURES)])
+    parts.append(table(["run", *(label for _, label in LIKENESS_FEATURES)], rows))
+    sim = num_list(f.get("simulated_life_s", ""))
+    failed = str(f.get("simulated_failed_by", "")).split(",") if "simulated_failed_by" in f else []
+    parts.append(f"The {len(sim)} simulated lives lasted {', '.join(fmt(v, 0) for v in sim)} s (median "
+                 f"{fmt(f.get('simulated_life_median_s'), 0)} s; the real median {fmt(f.get('real_life_median_s'), 0)} s)"
+                 + (f"; {failed.count('spall')} ended at the critical spall, {failed.count('peak')} at a peak over 20 g"
+                    if failed else "") + ".\n")
+    rows = []
+    for key in ("rms", "kurtosis"):
+        for ch in ("horizontal", "vertical"):
+            v = f.get(f"simulated_median.{key}_{ch}")
+            if v is not None:
+                rows.append([key, ch, " ".join(fmt(x, 2) for x in num_list(v))])
+    if rows:
+        parts.append("The simulated lives' median by bin of life (ten bins, then the last 2 %):\n")
+        parts.append(table(["feature", "channel", "median by bin"], rows))
+    parts.append(provenance(doc, "life_likeness.json"))
+    if (FIGURES / "life_likeness.png").is_file():
+        parts.append("![simulated and real lives against normalised life](../figures/life_likeness.png)\n")
+    return parts
+
+
+def page_prognostics(results: Path) -> str:
+    parts = ["# Prognostics on the PRONOSTIA runs\n", GENERATED,
+             "The figures of [prognostics](../prognostics.md): the six real run-to-failure lives of the IEEE PHM "
+             "2012 learning set, the bars a model must clear, the RUL model, and the cost and likeness of "
+             "simulated lives.\n"]
+    for section in (section_real_lives, section_bars, section_rul, section_life_cost, section_life_likeness):
+        parts += section(results)
+    return "\n".join(parts)
+
+
+def page_integrity(results: Path) -> str:
+    doc = load(results, "integrity.json")
+    parts = ["# Integrity: what the checks cost\n", GENERATED,
+             "`benchmarks/bench_integrity.py` writes a corpus in the layout of `configs/default.toml` (white noise "
+             "through `write_records`, with its manifest: hashing and flushing depend on the bytes only) and times "
+             "the checks of [integrity](../integrity.md) against the same work without them, in the same run: the "
+             "verified open (every shard's sha256) against `--no-verify` (sizes and identities), the Dataset "
+             "opened on top, and the durable publish (`fsync` of each file and its folder) against the same "
+             "writes without, beside the time the sweep spends simulating those records (serial, for scale).  The "
+             "corpus was just written, so it is read from the page cache.\n"]
+    if doc is None:
+        return "\n".join(parts + [missing("integrity.json")])
+    f = figures_of(doc)
+    mb = f.get("corpus_bytes", 0) / 1e6
+    parts.append(f"The corpus: {f.get('corpus_records', '-')} records in {f.get('corpus_shards', '-')} shards, "
+                 f"{fmt(mb, 0)} MB.\n")
+    rows = [["open the corpus (`open_corpus`)", f"{fmt(f.get('open_corpus_no_verify_s'), 4)} s",
+             f"{fmt(f.get('open_corpus_verify_s'), 4)} s ({fmt(f.get('verify_mb_per_s'), 0)} MB/s)",
+             f"{fmt(f.get('verify_cost_s'), 4)} s once per reader"],
+            ["open the Dataset on it (metadata of every record)", f"{fmt(f.get('dataset_open_no_verify_s'), 4)} s",
+             f"{fmt(f.get('dataset_open_verify_s'), 4)} s",
+             f"{fmt(f.get('dataset_open_verify_s', math.nan) - f.get('dataset_open_no_verify_s', math.nan), 4)} s"],
+            ["publish the shards (HDF5 write, rename)",
+             f"{fmt(f.get('publish_shards_no_fsync_s'))} s ({fmt(f.get('publish_shard_no_fsync_ms_median'), 2)} ms a "
+             "shard, median)",
+             f"{fmt(f.get('publish_shards_fsync_s'))} s ({fmt(f.get('publish_shard_fsync_ms_median'), 2)} ms a shard)",
+             f"{fmt(f.get('fsync_cost_total_s'))} s per corpus"],
+            ["simulate the corpus (serial estimate, from "
+             f"{fmt(f.get('simulate_s_per_record'))} s a record)", f"{fmt(f.get('sweep_simulation_serial_s_estimate'), 0)} s",
+             "", f"fsync: {fmt(100 * f['fsync_cost_fraction_of_serial_sweep'], 2)} % of it"
+             if "fsync_cost_fraction_of_serial_sweep" in f else "-"]]
+    parts.append(table(["figure", "without the check (baseline, same run)", "with it", "cost"], rows))
+    parts.append("A timing depends on what else the machine runs (the load average at the start is below); a hash "
+                 "rate measured on a busy machine is lower.\n")
+    parts.append(provenance(doc, "integrity.json"))
+    return "\n".join(parts)
+
+
+RIGS = ("rig_a", "rig_b", "rig_c")
+STEPS = ("init", "sweep", "train", "evaluate")
+
+
+def rig_summary(rig: str, spec: dict) -> str:
+    b = spec.get("bearing", {})
+    return (f"{b.get('n_balls')} balls of {b.get('ball_diameter_mm')} mm on {b.get('pitch_diameter_mm')} mm; "
+            f"{spec.get('records')} records at {fmt(spec.get('fs_hz', 0) / 1000, 1)} kHz, "
+            f"{'/'.join(str(s) for s in spec.get('speeds_rpm', []))} rpm")
+
+
+def page_own_machine(results: Path) -> str:
+    parts = ["# Your own machine: the path measured on three rigs\n", GENERATED,
+             "`benchmarks/own_machine.py` runs the commands of [your own machine](../own-machine.md) from step 2 "
+             "on, each as a process of its own, with `faultgen init`'s defaults and nothing else, on rigs made for "
+             "it (`tests/own_machine_rigs.py`): records simulated by faultgen with another bearing and rate and a "
+             "machine of fixed values that the corpus draws differently, the simulator's default step, other "
+             "seeds, written in a foreign file layout; A and B have no ball faults and no healthy record "
+             "respectively, C a sensor resonance above the range the corpus draws.  The rigs are simulated: they "
+             "test the path and the window rule, not how far a real machine lies from the simulator (for that: "
+             "[sim-to-real](sim-to-real.md)).  The CPU time of a command is its own and that of the workers it "
+             "waited for.\n"]
+    docs = [(rig, f"own_machine_{rig}.json", load(results, f"own_machine_{rig}.json")) for rig in RIGS]
+    rows = []
+    for rig, name, d in docs:
+        if d is None:
+            continue
+        f = figures_of(d)
+        spec = d.get("rigs", {}).get(rig, {})
+        window = f.get(f"{rig}.window")
+        rate = f.get(f"{rig}.model_fs_hz")
+        rows.append([rig[-1].upper(), rig_summary(rig, spec), ", ".join(spec.get("classes", [])),
+                     f"{window} at {fmt(rate / 1000, 1)} kHz" if isinstance(rate, (int, float)) else str(window),
+                     f"{f.get(f'{rig}.corpus_records')}",
+                     f"{fmt(f.get(f'{rig}.final_training_accuracy'))}",
+                     f"**{fmt(f.get(f'{rig}.window_macro'))}** ({f.get(f'{rig}.windows')} windows)",
+                     fmt(f.get(f"{rig}.record_accuracy")),
+                     f"{fmt(f.get(f'{rig}.path_wall_s'), 0)} s", f"{fmt(f.get(f'{rig}.path_cpu_s'), 0)} s"])
+    if rows:
+        parts.append(table(["rig", "bearing and records", "classes", "window (init)", "corpus records",
+                            "final training accuracy", "window macro", "record accuracy", "wall time, init to evaluate",
+                            "CPU time"], rows))
+        parts.append("Each command's wall time / CPU time (s):\n")
+        parts.append(table(["rig", *STEPS], [[rig[-1].upper(), *(f"{fmt(figures_of(d).get(f'{rig}.{s}_wall_s'), 1)} / "
+                                                                 f"{fmt(figures_of(d).get(f'{rig}.{s}_cpu_s'), 1)}"
+                                                                 for s in STEPS)]
+                                             for rig, _, d in docs if d]))
+    for rig, name, d in docs:
+        title = f"## Rig {rig[-1].upper()}\n"
+        if d is None:
+            parts += [title, missing(name)]
+            continue
+        f = figures_of(d)
+        spec = d.get("rigs", {}).get(rig, {})
+        parts.append(title)
+        if spec.get("by_speed"):
+            parts.append("Recall per speed and class (window recall; in brackets, records right by majority vote):\n")
+            parts.append(rig_speed_table(spec["by_speed"], spec.get("classes", [])))
+        if f"{rig}.baseline_window" in f:
+            parts.append(f"**The window rule's baseline**: the same corpus and options with a window of "
+                         f"{f[f'{rig}.baseline_window']} samples instead of init's {f.get(f'{rig}.window')}: final "
+                         f"training accuracy {fmt(f.get(f'{rig}.baseline_final_training_accuracy'))} (init's window: "
+                         f"{fmt(f.get(f'{rig}.final_training_accuracy'))}), window macro "
+                         f"{fmt(f.get(f'{rig}.baseline_window_macro'))} (init's: {fmt(f.get(f'{rig}.window_macro'))}).\n")
+            if spec.get("baseline_by_speed"):
+                parts.append(rig_speed_table(spec["baseline_by_speed"], spec.get("classes", [])))
+        if f"{rig}.export_npz_wall_s" in f:
+            parts.append(table(["export of the corpus", "wall time", "file size"],
+                               [[fmt_, f"{fmt(f.get(f'{rig}.export_{fmt_}_wall_s'), 1)} s",
+                                 f"{fmt(f.get(f'{rig}.export_{fmt_}_bytes', 0) / 1e6, 0)} MB"] for fmt_ in ("npz", "parquet")])
+                         + f"\n(the corpus's shards: {fmt(f.get(f'{rig}.corpus_bytes', 0) / 1e6, 0)} MB)\n")
+        for label, key in (("`faultgen init` printed", "init_output"), ("`faultgen train`'s last lines", "train_output"),
+                           ("`faultgen evaluate` printed", "evaluate_output")):
+            if spec.get(key):
+                parts.append(f"{label}:\n\n```text\n" + "\n".join(spec[key]) + "\n```\n")
+        parts.append(provenance(d, name))
+    return "\n".join(parts)
+
+
+def rig_speed_table(tables: dict, classes: list[str]) -> str:
+    speeds = list(dict.fromkeys(k.split("/", 1)[0] for k in tables))
+    rows = []
+    for speed in speeds:
+        row = ["all records" if speed == "all" else speed]
+        for c in classes:
+            v = tables.get(f"{speed}/{c}")
+            row.append("-" if v is None else
+                       f"{fmt(v['window_recall'])} ({round(v['record_recall'] * v['records'])}/{v['records']})")
+        m = tables.get(f"{speed}/macro", {})
+        row.append(fmt(m.get("window_recall")))
+        rows.append(row)
+    return table(["speed (rpm)", *(CLASS_NAMES.get(c, c) for c in classes), "macro"], rows)
+
+
 PAGE_LIST = [
     ("table2.md", "Table 2 of the paper", ["table2.json"], page_table2),
     ("likeness.md", "Likeness to real records", ["likeness.json"], page_likeness),
     ("sim-to-real.md", "Sim-to-real", ["sim2real.json", "signatures.json"], page_sim2real),
     ("adaptation.md", "Adaptation", ["adaptation.json"], page_adaptation),
     ("cost.md", "Cost", ["cost.json", "sweep.json", "dataloader.json"], page_cost),
+    ("predictions.md", "Predictions on the CWRU records", ["predictions.json"], page_predictions),
+    ("prognostics.md", "Prognostics on the PRONOSTIA runs",
+     ["life_real.json", "rul.json", "rul_vibration.json", "life_cost.json", "life_likeness.json"], page_prognostics),
+    ("integrity.md", "Integrity: what the checks cost", ["integrity.json"], page_integrity),
+    ("own-machine.md", "Your own machine, on three rigs", [f"own_machine_{r}.json" for r in RIGS], page_own_machine),
 ]
 
 
@@ -394,7 +902,9 @@ def page_index(results: Path) -> str:
     parts.append(table(["page", "result", "measured at"], rows))
     parts.append("The commands that write the results (`DIR`: the CWRU folder; `M.pt`: a model trained with "
                  "`faultgen train --data CORPUS --out M.pt --threads 1` on the corpus of "
-                 "`configs/cwru_sim2real.toml`):\n")
+                 "`configs/cwru_sim2real.toml`; `RUNS`: the PRONOSTIA learning runs; `RUL.pt`: a model trained with "
+                 "`faultgen train --task rul --data LIVES.h5 --out RUL.pt --threads 1` on lives of "
+                 "`configs/pronostia.toml`, `RUL_VIBRATION.pt` the same with `--set vibration=true`):\n")
     parts.append("```bash\n" + "\n".join(COMMANDS.values()) + "\npython -m benchmarks.render_docs\n```\n")
     return "\n".join(parts)
 
