@@ -156,6 +156,7 @@ NOT_MEASURED = {  # numbers of the prose pages that no benchmark measures
     "0.1 s": "the length of a PRONOSTIA snapshot",
     "0.417": "the lower end of init's anti-alias band, a fraction of the model rate",
     "0.483": "the upper end of init's anti-alias band and envelope bands, a fraction of the model rate",
+    "9.80665": "standard gravity in m/s^2 (a record index's scale for samples in g)",
 }
 
 
