@@ -133,9 +133,22 @@ DEVELOPMENT_WORDS = re.compile(r"\b(sessions?|helpers?|coordinators?|issues? \d+
 
 
 def test_the_front_page_and_the_docs_speak_of_the_software_only():
-    files = [ROOT / "README.md", ROOT / "CHANGELOG.md", *(ROOT / "docs").rglob("*.md")]
+    files = [ROOT / "README.md", ROOT / "CHANGELOG.md", *(ROOT / "docs").rglob("*.md"), *(ROOT / "configs").glob("*.toml"),
+             *(ROOT / "datasets").rglob("*.md")]
     hits = [f"{f.relative_to(ROOT)}:{i}: {line.strip()[:80]}" for f in files
             for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1) if DEVELOPMENT_WORDS.search(line)]
+    assert not hits, hits
+
+
+def test_the_code_and_its_tests_speak_of_the_software_only():
+    """Comments and docstrings of the package, the tests and the benchmarks name no development process
+    (a process *session* of the operating system, ``start_new_session``, is software)."""
+    words = re.compile(r"\b(helpers? (?:engineer|agent)|coordinators?|issues? \d+|(?:work|development) sessions?)\b",
+                       re.IGNORECASE)
+    files = [p for d in ("generator", "tests", "benchmarks") for p in (ROOT / d).rglob("*.py")
+             if p != Path(__file__).resolve()]  # this file holds the patterns
+    hits = [f"{f.relative_to(ROOT)}:{i}: {line.strip()[:80]}" for f in files
+            for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1) if words.search(line)]
     assert not hits, hits
 
 
