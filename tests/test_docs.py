@@ -234,3 +234,67 @@ def test_the_own_machine_benchmark_records_what_the_path_did(tmp_path):
     page = page_own_machine(out.parent)
     assert f"**{f['rig_b.window_macro']:.3f}** ({f['rig_b.windows']} windows)" in page
     assert "Not measured in this tree: `docs/results/own_machine_rig_a.json`" in page
+
+
+def _with_every_option(synopsis: str) -> str:
+    """A usage synopsis as one command that gives every option: ``[--x X]`` -> ``--x X``, ``(A | B)`` and
+    ``a|b`` -> the first, a group that repeats (``[--data D2 ...]``) dropped."""
+    line = re.sub(r"\[[^\[\]]*\.\.\.[^\[\]]*\]", "", synopsis)
+    while re.search(r"\[[^\[\]]*\]", line):
+        line = re.sub(r"\[([^\[\]]*)\]", r"\1", line)
+    line = re.sub(r"\(([^()|]*)\|[^()]*\)", r"\1", line)
+    return re.sub(r"(?<![\w'])([\w.-]+)\|[\w.|-]+", r"\1", line)
+
+
+def _documented_commands():
+    """Every ``faultgen ...`` line of the bash blocks of README.md and the docs (continuations joined,
+    comments dropped), with the page it is on."""
+    import shlex
+
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    found = []
+    for page in pages:
+        blocks, inside = [], None
+        for line in page.read_text(encoding="utf-8").splitlines():
+            if line.lstrip().startswith("```"):
+                if inside is None:
+                    inside = []
+                else:
+                    blocks.append("\n".join(inside))
+                    inside = None
+            elif inside is not None:
+                inside.append(line)
+        for block in blocks:
+            for line in block.replace("\\\n", " ").splitlines():
+                line = line.strip().removeprefix("$ ")
+                if not line.startswith("faultgen "):
+                    continue
+                line = _with_every_option(line)
+                words = shlex.split(line, comments=True)
+                for cut in ("&&", "|", ";", ">"):  # the first command of a chain
+                    if cut in words:
+                        words = words[:words.index(cut)]
+                found.append((page.relative_to(ROOT).as_posix(), words[1:]))
+    return found
+
+
+def test_every_documented_command_line_is_one_the_command_line_accepts(capsys):
+    """A command of the README or the docs with a misspelt subcommand or option, or a missing argument,
+    is refused by faultgen's own parser (nothing is run)."""
+    from generator.cli import build_parser
+
+    commands = _documented_commands()
+    assert len(commands) >= 20 and any(w[:2] == ["life", "simulate"] for _, w in commands)
+    parser = build_parser()
+    bad = []
+    for page, words in commands:
+        if "..." in words or any(w.startswith("<") for w in words):  # an elided line, not a command
+            continue
+        try:
+            parser.parse_args(words)
+        except SystemExit as exc:
+            err = capsys.readouterr().err.strip().splitlines()[-1]
+            if exc.code not in (0, None) and not re.search(r"invalid (?:int|float) value: '[A-Z][A-Z0-9_]*'", err):
+                bad.append(f"{page}: faultgen {' '.join(words)}: {err}")  # a placeholder (N, K) is no mistake
+    capsys.readouterr()
+    assert not bad, "\n".join(bad)
