@@ -593,7 +593,22 @@ def test_guard_line_says_how_many_record_calls_may_change():
     verdict = judge(src, np.array([[0.95, 0.05], [0.4, 0.6]]), np.array([0, 1]), 0.85, 0.95)
     shift = {"prior": {"a": 0.5, "b": 0.5}, "estimator": "em", "dropped": []}
     line = guard_line("cbst", shift, verdict, ("a", "b"))
-    assert line.endswith("changes 1 of 2 record calls (at most 0): kept the source model"), line
+    assert line.endswith("changes 1 of 2 record calls (at most 0): kept the source model's weights"), line
+
+
+def test_guard_line_says_what_the_mask_of_dropped_classes_does_on_its_own():
+    """Dropped classes stay masked out of the calls whichever weights the guard keeps: the line says so,
+    with the number of the source model's record calls the mask alone changes."""
+    from generator.ml.adapt import guard_line, judge
+
+    src = np.array([[0.95, 0.05], [0.6, 0.4]])
+    verdict = judge(src, np.array([[0.95, 0.05], [0.4, 0.6]]), np.array([0, 1]), 0.85, 0.95)
+    shift = {"prior": {"a": 0.99, "b": 0.01}, "estimator": "em", "dropped": ["b"]}
+    line = guard_line("cbst", shift, verdict, ("a", "b"), drop_changes=(1, 2))
+    assert "dropped: b (masked out of every call: that alone changes 1 of 2 of the source model's record calls" in line
+    assert line.endswith(": kept the source model's weights, b masked out"), line
+    kept = guard_line("cbst", {**shift, "dropped": []}, verdict, ("a", "b"), drop_changes=(0, 2))
+    assert "masked" not in kept and kept.endswith(": kept the source model's weights"), kept
 
 
 def test_classes_the_user_names_are_the_only_ones_pseudo_labelled_and_called(model, rig, tmp_path, capsys):

@@ -87,7 +87,10 @@ def run(args: argparse.Namespace) -> int:
                 verify=not args.no_verify, allow_incomplete=args.allow_incomplete)
     entry = doc["adaptations"][-1]
     kept = (entry.get("guard") or {}).get("kept", "adapted")
-    print(f"wrote {args.out}: {config.method if kept == 'adapted' else 'source weights (guard)'} on {len(entry['records'])} records "
+    dropped = (entry.get("decision") or {}).get("dropped") or []
+    what = config.method if kept == "adapted" else "source weights (guard)"
+    what += f", {', '.join(dropped)} masked out of its calls" if dropped else ""
+    print(f"wrote {args.out}: {what} on {len(entry['records'])} records "
           f"({sum(r['windows'] for r in entry['records'])} windows), seed {config.seed}, "
           f"config {doc['config_sha256'][:12]}")
     return 0

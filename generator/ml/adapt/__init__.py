@@ -109,7 +109,7 @@ from .common import (ADAPT_KEY, METHODS, SOURCE_EPOCH, TARGET_COLUMNS, UNLABELLE
                      seed_of, target_index, unlabelled_text, warn_retired)
 from .coral import _coral, check_source_corpus, coral_loss, partial_class_weights, source_data_paths, source_windows
 from .finetune import FINETUNE_DEFAULTS, FINETUNE_KEEPS, FINETUNE_SAMPLER, choose_shots, finetune
-from .guard import GUARD_AGREEMENT, GUARD_CHANGES, GUARD_CONFIDENCE, GuardResult, guard_line, judge
+from .guard import GUARD_AGREEMENT, GUARD_CHANGES, GUARD_CONFIDENCE, GuardResult, guard_line, judge, record_calls
 from ..labelshift import bbse_priors, check_classes, em_priors, mask_probabilities, present_classes
 
 __all__ = ["ADAPT_KEY", "FINETUNE_DEFAULTS", "FINETUNE_KEEPS", "FINETUNE_SAMPLER", "GUARD_AGREEMENT", "GUARD_CHANGES",
@@ -182,7 +182,12 @@ def adapt(model_path: str | Path, target_idx: RecordIndex, config: AdaptConfig, 
                         config.guard_confidence, config.guard_agreement, config.guard_changes)
         if not verdict.keep_adapted:
             model.load_state_dict(source_state)
-    (say or log)(guard_line(config.method, shift, verdict, classes))
+    drop_changes = None
+    if keep is not None:
+        calls = record_calls(source_prob, target.record, target.n_records)
+        masked = record_calls(labelshift.mask_probabilities(source_prob, keep), target.record, target.n_records)
+        drop_changes = (int((calls != masked).sum()), target.n_records)
+    (say or log)(guard_line(config.method, shift, verdict, classes, drop_changes))
     entry = {"method": config.method, "citation": METHODS[config.method], "seed": config.seed,
              "options": dataclasses.asdict(config),
              "from": {"model_sha256": file_sha256(model_path), "config_sha256": ckpt.get("config_sha256")},

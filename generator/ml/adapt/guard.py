@@ -83,12 +83,18 @@ def judge(source_prob: np.ndarray, adapted_prob: np.ndarray, record: np.ndarray,
     return GuardResult(share, int(conf.sum()), len(conf), changed, n_records, keep, changes)
 
 
-def guard_line(method: str, shift: dict, result: GuardResult | None, classes: Sequence[str]) -> str:
-    """One line: what was estimated and what was decided."""
+def guard_line(method: str, shift: dict, result: GuardResult | None, classes: Sequence[str],
+               drop_changes: tuple[int, int] | None = None) -> str:
+    """One line: what was estimated and what was decided.  ``drop_changes``: (records whose call by the
+    source model the dropped classes' mask changes, records): the mask stays in the model file whichever
+    weights the guard keeps, so the line says what it does on its own."""
     prior = ", ".join(f"{c} {shift['prior'][c]:.2f}" for c in classes)
     how = "--classes" if shift.get("given") else shift["estimator"]
     dropped = ", ".join(shift["dropped"]) or "none"
     head = f"guard: class shares ({how}) {prior}; dropped: {dropped}"
+    if shift["dropped"] and drop_changes is not None:
+        head += (f" (masked out of every call: that alone changes {drop_changes[0]} of {drop_changes[1]} of the "
+                 "source model's record calls; --classes overrides)")
     if result is None:
         return f"{head}; no guard (--no-guard): kept the {method} model"
     if result.agreement is None:
@@ -97,6 +103,7 @@ def guard_line(method: str, shift: dict, result: GuardResult | None, classes: Se
     else:
         check = (f"the {method} model keeps {100 * result.agreement:.0f}% of the source model's "
                  f"{result.confident_windows} confident calls")
-    kept = f"kept the {method} model" if result.keep_adapted else "kept the source model"
+    kept = f"kept the {method} model" if result.keep_adapted else (
+        "kept the source model's weights" + (f", {dropped} masked out" if shift["dropped"] else ""))
     limit = "" if result.max_changes is None else f" (at most {result.max_changes})"
     return f"{head}; {check}, changes {result.changed_records} of {result.records} record calls{limit}: {kept}"
