@@ -7,7 +7,11 @@ Time is counted in shaft revolutions N (ISO 281 rates lives in revolutions).
   ball bearings), the life that 90 % of a population reaches; the life at reliability R is
   ``a1(R) L10`` with ``a1 = 0.95 (ln(1/R) / ln(1/0.9))^(2/3) + 0.05`` (the standard's life-modification
   factor for reliability: a Weibull slope of 1.5 above a minimum of 0.05 L10).  A life draws R uniform
-  in (0, 1) and its spall appears at ``N_i = initiation_life_factor x a1(R) x L10``.
+  in (0, 1) and its spall appears at ``N_i = initiation_life_factor x a1(R) x L10``.  With
+  ``initiation_log_sigma`` s > 0 the initiation is log-normal instead, of the same median:
+  ``N_i = initiation_life_factor x a1(0.5) x exp(s z) x L10``, z standard normal (the log-normal is the
+  other law fatigue lives are described by; ISO 281's Weibull tail, a1 down to 0.05 at R -> 1, puts one
+  life in ten below 0.1 of the median, shorter than any of the six PRONOSTIA learning lives).
 * **Spall growth**, a Paris-type law in the spall length a (Paris & Erdogan 1963, with the stress-
   intensity range ``dK = Y dsigma sqrt(pi a)``): ``da/dN = B a^(m/2)``, B scaled with the load through
   the Hertz contact pressure (``dsigma ~ p_max ~ P^(1/3)`` for a ball contact): ``B = B_ref (P / C)^(m/3)``.
@@ -93,6 +97,7 @@ class Degradation:
                                "exceeds 20 g", "failure: snapshot peak above this")
     failure_spall_mm: float = _p(3.3, "mm", 1e-3, 100.0, "below the PRONOSTIA ball diameter (3.5 mm)",
                                  "failure: spall length reaching this")
+    initiation_log_sigma: float = _p(0.0, "", 0.0, 3.0, "0: ISO 281's a1; configs/pronostia.toml: fitted to the six PRONOSTIA learning lives", "log-normal sigma of the initiation (0: ISO 281's Weibull a1)")
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -156,12 +161,23 @@ def reliability_factor(reliability) -> np.ndarray:
     return 0.95 * (np.log(1.0 / r) / math.log(1.0 / 0.9)) ** (2.0 / 3.0) + 0.05
 
 
+def initiation_factor(deg: Degradation, reliability: float) -> float:
+    """The initiation life of reliability R in units of L10: ``initiation_life_factor x a1(R)`` (ISO 281's
+    Weibull law), or, where ``initiation_log_sigma`` s > 0, the log-normal law of the same median
+    ``initiation_life_factor x a1(0.5) x exp(s z)``, z the standard normal quantile of 1 - R."""
+    if deg.initiation_log_sigma > 0:
+        from scipy.special import ndtri
+
+        return deg.initiation_life_factor * float(reliability_factor(0.5)) * math.exp(
+            deg.initiation_log_sigma * float(ndtri(1.0 - reliability)))
+    return deg.initiation_life_factor * float(reliability_factor(reliability))
+
+
 def initiation_revolutions(deg: Degradation, load_n: float, rng: np.random.Generator) -> float:
-    """Draw when a life's spall appears: ``initiation_life_factor x a1(R) x L10``, R uniform in (0, 1)."""
+    """Draw when a life's spall appears: :func:`initiation_factor` of R x L10, R uniform in (0, 1)."""
     r = 1.0 - rng.random()  # (0, 1]
     r = min(max(r, 1e-12), 1 - 1e-12)
-    return deg.initiation_life_factor * float(reliability_factor(r)) * l10_revolutions(
-        deg.dynamic_load_rating_n, load_n, deg.life_exponent)
+    return initiation_factor(deg, r) * l10_revolutions(deg.dynamic_load_rating_n, load_n, deg.life_exponent)
 
 
 # --- spall growth ------------------------------------------------------------------------------------
