@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,8 @@ from scipy.integrate import solve_ivp
 
 from generator.errors import ConfigError
 from generator.life import degradation as dg
+
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "pronostia.toml"
 
 
 def test_l10_scaling():
@@ -100,3 +103,63 @@ def test_state_and_parameters():
     text = dg.describe()
     assert "degradation.life_exponent = 3" in text and "ISO 281" in text
     assert len(text.splitlines()) == len(deg.to_dict())
+
+
+def test_lognormal_initiation_against_its_distribution():
+    # initiation_log_sigma s > 0: N = f a1(0.5) exp(s z) L10, z standard normal; P(N < x) = Phi(ln(x / median) / s)
+    from scipy.stats import norm
+
+    deg = dg.Degradation(initiation_life_factor=0.1, initiation_log_sigma=0.5)
+    rng = np.random.default_rng(2)
+    n = np.array([dg.initiation_revolutions(deg, 4000.0, rng) for _ in range(20000)])
+    median = 0.1 * float(dg.reliability_factor(0.5)) * dg.l10_revolutions(4000, 4000)
+    for x in (0.5 * median, median, 1.5 * median, 3.0 * median):
+        assert np.mean(n < x) == pytest.approx(norm.cdf(math.log(x / median) / 0.5), abs=0.01)
+    assert np.std(np.log(n)) == pytest.approx(0.5, rel=0.03)
+    # the factor of reliability R: exp(s z) with z the normal quantile of 1 - R; s = 0 is ISO 281's a1
+    assert dg.initiation_factor(deg, 0.5) == pytest.approx(median / dg.l10_revolutions(4000, 4000))
+    assert dg.initiation_factor(deg, 0.9) == pytest.approx(0.1 * float(dg.reliability_factor(0.5))
+                                                           * math.exp(0.5 * norm.ppf(0.1)))
+    iso = dg.Degradation(initiation_life_factor=0.1)
+    assert dg.initiation_factor(iso, 0.97) == pytest.approx(0.1 * float(dg.reliability_factor(0.97)))
+
+
+def test_floor_band_splits_the_floor_mean_square():
+    from generator.life import trajectory as tj
+
+    spec = tj.load_spec(CONFIG,
+                        {"degradation.floor_band_fraction": 0.0})
+    state = dg.state_of(spec.degradation, 1.0)
+    white = tj.snapshot_overrides(spec, state, 1800.0, 4000.0, 1)
+    assert white["signal.noise_rms"] == state.floor_rms_g * tj.G0 and "background.band_rms" not in white
+    spec = tj.load_spec(CONFIG,
+                        {"degradation.floor_band_fraction": 0.3, "degradation.floor_band_hz": 5000.0})
+    ov = tj.snapshot_overrides(spec, state, 1800.0, 4000.0, 1)
+    assert ov["signal.noise_rms"] ** 2 + ov["background.band_rms"] ** 2 == pytest.approx((state.floor_rms_g * tj.G0) ** 2)
+    assert ov["background.band_rms"] ** 2 == pytest.approx(0.3 * (state.floor_rms_g * tj.G0) ** 2)
+    assert ov["background.band_hz"] == 5000.0
+    taken = tj.load_spec(CONFIG,
+                         {"degradation.floor_band_fraction": 0.3, "background.band_rms": 1.0})
+    with pytest.raises(ConfigError, match=r"\[static\] background.band_rms: set by the life's floor"):
+        tj.snapshot_overrides(taken, state, 1800.0, 4000.0, 1)
+
+
+def test_floor_band_energies_of_simulated_snapshots():
+    # a healthy snapshot is its floor: half the mean square white (each band its share of 0-12.8 kHz), half
+    # flat over 2-6 kHz (a quarter of it in 1-3 kHz, three quarters in 3-6 kHz)
+    from generator.config import build
+    from generator.life import features as ft
+    from generator.life import trajectory as tj
+    from generator.simulator import simulate
+
+    spec = tj.load_spec(CONFIG,
+                        {"degradation.floor_band_fraction": 0.5, "degradation.floor_band_hz": 4000.0,
+                         "degradation.floor_band_width_hz": 4000.0})
+    state = dg.state_of(spec.degradation, 0.0)
+    x = np.stack([np.asarray(simulate(build(None, tj.snapshot_overrides(spec, state, 1800.0, 4000.0, k))).signal)
+                  for k in range(8)]) / tj.G0
+    e = np.mean(ft.band_rms(x, 25600.0) ** 2, axis=(0, 1))
+    nyq = 12800.0
+    expect = 0.5 * np.array([1000, 2000, 3000, 6800]) / nyq + 0.5 * np.array([0.0, 0.25, 0.75, 0.0])
+    np.testing.assert_allclose(e / e.sum(), expect, atol=0.02)
+    assert math.sqrt(e.sum()) == pytest.approx(spec.degradation.floor_rms_g, rel=0.05)

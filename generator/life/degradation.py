@@ -27,7 +27,9 @@ Time is counted in shaft revolutions N (ISO 281 rates lives in revolutions).
   by another (``growth_step_sigma``), both of median 1.
 * **Spall depth**: ``depth_ratio x a``, at most ``max_depth_mm``.
 * **Surface roughening and debris** (the broadband rise every run-to-failure record shows): the
-  broadband floor's RMS grows as ``floor_rms_g + roughness_g_per_mm x a`` and debris knocks arrive at
+  broadband floor's RMS grows as ``floor_rms_g + roughness_g_per_mm x a`` (a share ``floor_band_fraction``
+  of its mean square band-limited around ``floor_band_hz``, the structure's band, the rest white) and
+  debris knocks arrive at
   ``debris_rate_hz_per_mm x a`` per second, each of peak ``debris_peak_g`` (fed to the simulator's
   signal.noise_rms and background.impact_* keys).
 * **Clearance growth** by wear: ``clearance_um + clearance_growth_um_per_mm x a`` (model.clearance_um).
@@ -98,6 +100,9 @@ class Degradation:
     failure_spall_mm: float = _p(3.3, "mm", 1e-3, 100.0, "below the PRONOSTIA ball diameter (3.5 mm)",
                                  "failure: spall length reaching this")
     initiation_log_sigma: float = _p(0.0, "", 0.0, 3.0, "0: ISO 281's a1; configs/pronostia.toml: fitted to the six PRONOSTIA learning lives", "log-normal sigma of the initiation (0: ISO 281's Weibull a1)")
+    floor_band_fraction: float = _p(0.0, "", 0.0, 1.0, "0: a white floor; configs/pronostia.toml: fitted to the band energies of the six PRONOSTIA lives' first tenth", "share of the floor's mean square in a band (the rest white)")
+    floor_band_hz: float = _p(4000.0, "Hz", 1.0, 1e6, "PRONOSTIA: the six lives' floor peaks in 3-6 kHz (benchmarks/life_real.py)", "centre of the floor's band")
+    floor_band_width_hz: float = _p(4000.0, "Hz", 1.0, 1e6, "PRONOSTIA: the six lives' floor peaks in 3-6 kHz", "width of the floor's band")
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

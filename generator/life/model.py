@@ -250,15 +250,11 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
             "lives": n_lives}
 
 
-def train(paths: Sequence[str | Path], out: str | Path, opts: RulOptions = RulOptions(), progress=None) -> dict:
-    """Train on the lives of ``paths`` and write the model file ``out`` (atomically); returns its dict."""
+def fit_arrays(x: np.ndarray, y: np.ndarray, w: np.ndarray, opts: RulOptions = RulOptions(), progress=None) -> dict:
+    """Step 5 on given inputs ``x`` [samples, inputs], targets ``y`` (ln RUL) and weights ``w`` (summing to
+    1): ``{"state_dict", "x_mean", "x_std", "y_mean", "y_std", "history"}``."""
     import torch
 
-    from .._version import __version__
-    from ..io.atomic import atomic_path
-
-    d = training_inputs(paths, opts)
-    x, y, w = d["x"], d["y"], d["w"]
     x_mean, x_std = x.mean(axis=0), x.std(axis=0)
     x_std = np.where(x_std > 1e-9, x_std, 1.0)
     y_mean, y_std = float(np.sum(w * y)), float(np.sqrt(np.sum(w * (y - np.sum(w * y)) ** 2)) or 1.0)
@@ -280,15 +276,30 @@ def train(paths: Sequence[str | Path], out: str | Path, opts: RulOptions = RulOp
                 progress(history[-1])
     if not all(math.isfinite(h["loss"]) for h in history):
         raise ConfigError("the RUL model's training diverged (a non-finite loss); lower lr")
+    return {"state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
+            "x_mean": x_mean.tolist(), "x_std": x_std.tolist(), "y_mean": y_mean, "y_std": y_std,
+            "history": history}
+
+
+def train(paths: Sequence[str | Path], out: str | Path, opts: RulOptions = RulOptions(), progress=None) -> dict:
+    """Train on the lives of ``paths`` and write the model file ``out`` (atomically); returns its dict."""
+    import torch
+
+    from .._version import __version__
+    from ..io.atomic import atomic_path
+
+    d = training_inputs(paths, opts)
+    x = d["x"]
+    fit = fit_arrays(x, d["y"], d["w"], opts, progress)
     ckpt = {"task": TASK, "format": FORMAT, "version": __version__, "options": asdict(opts),
             "features": list(FEATURES), "n_inputs": int(x.shape[1]),
-            "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
-            "x_mean": x_mean.tolist(), "x_std": x_std.tolist(), "y_mean": y_mean, "y_std": y_std,
+            "state_dict": fit["state_dict"], "x_mean": fit["x_mean"], "x_std": fit["x_std"],
+            "y_mean": fit["y_mean"], "y_std": fit["y_std"],
             "fs_hz": d["fs_hz"], "interval_s": d["interval_s"], "dynamic_load_rating_n": d["c_n"],
             "life_exponent": d["exponent"], "data": d["data"], "lives": d["lives"],
             "snapshots": int(x.shape[0]), "lives_config": json.dumps(d["spec"], sort_keys=True),
             "lives_config_sha256": _config_sha256(d["spec"]),
-            "history": history}
+            "history": fit["history"]}
     buf = io.BytesIO()
     torch.save(ckpt, buf)
     with atomic_path(out) as tmp:

@@ -9,7 +9,8 @@ simulator (:func:`generator.simulate`) with the defect state of that time mapped
 defect state            simulator key
 ======================  ===========================================================
 spall length / depth    ``fault.type`` (``[life] fault_type``), ``fault.size_mm``, ``fault.depth_mm``
-roughened surfaces      ``signal.noise_rms`` (white broadband floor at the sensor)
+roughened surfaces      ``signal.noise_rms`` (white broadband floor at the sensor) and, where
+                        ``floor_band_fraction`` > 0, ``background.band_*`` (its band-limited share)
 debris knocks           ``background.impact_rate_hz``, ``impact_peak_m_s2``, ``impact_mode_hz``
 clearance               ``model.clearance_um``
 condition               ``operating.speed_rpm``, ``operating.radial_load_n``
@@ -29,6 +30,7 @@ on their number.  :func:`write_lives` publishes them in one HDF5 file atomically
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -180,12 +182,23 @@ def _seed(spec: LifeSpec, index: int, *key: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(spec.seed, spawn_key=(int(index),) + key)
 
 
+_BAND_KEYS = ("background.band_rms", "background.band_hz", "background.band_width_hz")
+
+
 def snapshot_overrides(spec: LifeSpec, state: dg.DefectState, speed_rpm: float, load_n: float, seed: int) -> dict:
     """The simulator keys of one snapshot: ``[static]`` with the defect state and condition on top."""
     deg = spec.degradation
     ov = dict(spec.static)
+    band = deg.floor_band_fraction
     ov.update({"operating.speed_rpm": speed_rpm, "operating.radial_load_n": load_n, "seed": int(seed),
-               "signal.noise_rms": state.floor_rms_g * G0, "model.clearance_um": state.clearance_um})
+               "signal.noise_rms": state.floor_rms_g * G0 * math.sqrt(1.0 - band),
+               "model.clearance_um": state.clearance_um})
+    if band > 0:
+        taken = sorted(k for k in _BAND_KEYS if k in spec.static)
+        if taken:
+            raise ConfigError(f"[static] {taken[0]}: set by the life's floor where degradation.floor_band_fraction > 0")
+        ov.update({"background.band_rms": state.floor_rms_g * G0 * math.sqrt(band),
+                   "background.band_hz": deg.floor_band_hz, "background.band_width_hz": deg.floor_band_width_hz})
     if state.initiated:
         ov.update({"fault.type": spec.fault_type, "fault.size_mm": state.spall_mm,
                    "fault.depth_mm": max(state.depth_mm, 1e-3)})
