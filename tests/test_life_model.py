@@ -173,3 +173,68 @@ def test_life_commands(tmp_path, capsys):
         code, text, err = _cli(capsys, "life", *argv)
         assert code == 2 and err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "a.h5").exists()
+
+
+def test_age_regressor_learns_the_residual_life_of_a_known_law():
+    # lives all of one length L: the residual life at age t is L - t exactly, and the PHM 2012 loss is
+    # at its optimum there (the last 25 % of the life, where ln RUL falls steeply in ln age, is left out:
+    # the small perceptron rounds it off)
+    opts = model.RulOptions(condition=False, steps=1500)
+    rng = np.random.default_rng(0)
+    life = 2000.0
+    t = rng.uniform(0.0, life - 10.0, 2000)
+    fit = model.fit_arrays(np.log(t + 10.0)[:, None], np.log(life - t), np.full(t.size, 1.0 / t.size), opts)
+    net = model._net(1, opts.hidden)
+    net.load_state_dict(fit["state_dict"])
+    ages = np.array([100.0, 500.0, 1000.0, 1250.0, 1500.0])
+    x = ((np.log(ages + 10.0) - fit["x_mean"][0]) / fit["x_std"][0])[:, None].astype(np.float32)
+    with torch.no_grad():
+        pred = np.exp(net(torch.from_numpy(x))[:, 0].numpy() * fit["y_std"] + fit["y_mean"])
+    np.testing.assert_allclose(pred, life - ages, rtol=0.06)
+
+
+def test_prior_rul_of_one_life_length_is_the_residual_life():
+    ages = np.array([0.0, 100.0, 700.0, 1500.0, 1900.0])
+    pred = model.prior_rul(ages, np.log(2000.0), 1e-4, 10.0)
+    np.testing.assert_allclose(pred, 2000.0 - ages, rtol=0.02)
+    assert model.prior_rul(np.array([5000.0]), np.log(2000.0), 1e-4, 10.0)[0] == 10.0  # past every life
+
+
+def test_prior_rul_maximises_the_expected_accuracy():
+    # a naive oracle: lives drawn from the law, those longer than the age weighted by 1 / life, the
+    # expected PHM 2012 accuracy on a fine grid of RULs
+    from generator.life.metrics import phm2012_accuracy
+
+    mu, sigma = np.log(10000.0), 0.5
+    lives = np.exp(mu + sigma * np.random.default_rng(4).standard_normal(200000))
+    grid = np.exp(np.linspace(np.log(50.0), np.log(40000.0), 3000))
+    for age in (500.0, 6000.0, 15000.0):
+        alive = lives[lives > age]
+        w = (1.0 / alive) / np.sum(1.0 / alive)
+        expected = np.array([np.sum(w * phm2012_accuracy(alive - age, np.full(alive.size, r))) for r in grid])
+        pred = model.prior_rul(np.array([age]), mu, sigma, 10.0)[0]
+        at_pred = np.sum(w * phm2012_accuracy(alive - age, np.full(alive.size, pred)))
+        assert at_pred >= expected.max() - 0.005, (age, pred, grid[np.argmax(expected)])
+
+
+def test_default_model_is_the_lognormal_prior_of_its_lives(tmp_path, lives_file, trained):
+    ckpt = model.train([lives_file], tmp_path / "p.pt", model.RulOptions())
+    data = tj.read_lives(lives_file, signals=False)["labels"]
+    first = np.unique(data["trajectory"], return_index=True)[1]
+    ratio = data["life_s"][first] / model.dg.l10_seconds(4000.0, 4000.0, 1800.0)
+    assert ckpt["prior"]["mu"] == pytest.approx(np.mean(np.log(ratio)))
+    assert ckpt["prior"]["sigma"] == pytest.approx(np.std(np.log(ratio)))
+    assert ckpt["state_dict"] is None and trained[1]["prior"] is None  # vibration on: the perceptron
+    run = tj.runs_from_file(lives_file)[0]
+    run = Run("Bearing1_9", run.t_s, run.acc, run.fs_hz, run.channels)
+    l10 = model.dg.l10_seconds(4000.0, 4000.0, 1800.0)
+    np.testing.assert_allclose(model.RulModel.load(tmp_path / "p.pt").predict(run),
+                               model.prior_rul(run.t_s, ckpt["prior"]["mu"] + np.log(l10), ckpt["prior"]["sigma"], 10.0))
+    with pytest.raises(ConfigError, match="rul option regressor = 'nope': one of lognormal, mlp"):
+        model.train([lives_file], tmp_path / "n.pt", model.RulOptions(regressor="nope"))
+    # a model file written before the prior (no regressor in its options) is the perceptron
+    old = torch.load(trained[0], weights_only=True)
+    old["options"].pop("regressor")
+    torch.save(old, tmp_path / "old.pt")
+    np.testing.assert_allclose(model.RulModel.load(tmp_path / "old.pt").predict(run),
+                               model.RulModel.load(trained[0]).predict(run))

@@ -24,6 +24,12 @@ Steps 1-3 are the model's inputs only where ``vibration`` is on (``--set vibrati
 default is off: of the variants scored on the six PRONOSTIA learning runs the one with age and L10 only
 scored best (docs/prognostics.md, "What was tuned on what").
 
+``regressor = "lognormal"`` (the default; age and L10 only, so not where ``vibration`` is on, which takes
+the perceptron) replaces step 5 by the residual-life prior of the training lives: a log-normal law of
+life / L10 fitted to them by maximum likelihood (:func:`fit_prior`), and at each age the RUL that
+maximises the expected PHM 2012 accuracy over the lives still running, each weighted by 1 / life
+(:func:`prior_rul`); ``regressor = "mlp"`` is the perceptron of step 5.
+
 The health indicator (:meth:`RulModel.health_indicator`) is step 3's smoothed ln RMS ratio, the mean of
 the two channels.  The model file is ``torch.save`` of a plain dict (``weights_only=True`` loads it) that
 records its provenance: each data file's path, size and sha256, the lives' config, the options and the
@@ -70,6 +76,7 @@ class RulOptions:
     aux_weight: float = 0.1
     samples_per_life: int = 256
     seed: int = 0
+    regressor: str = "lognormal"
 
     def __post_init__(self):
         for name in ("baseline_snapshots", "window", "hidden", "steps", "samples_per_life"):
@@ -200,7 +207,7 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
 
     from .trajectory import FILE_TYPE
 
-    xs, ys, ws, data, specs = [], [], [], [], []
+    xs, ys, ws, data, specs, life_s, l10_s = [], [], [], [], [], [], []
     fs = interval = None
     c_n = exponent = None
     n_lives = 0
@@ -225,13 +232,16 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
             elif (this_fs, this_interval) != (fs, interval):
                 raise ConfigError(f"--data {p}: {this_fs:g} Hz every {this_interval:g} s, the first file "
                                   f"{fs:g} Hz every {interval:g} s")
-            lab = {k: f["labels"][k][()] for k in ("trajectory", "t_s", "rul_s", "speed_rpm", "radial_load_n")}
+            lab = {k: f["labels"][k][()] for k in ("trajectory", "t_s", "rul_s", "life_s", "speed_rpm",
+                                                  "radial_load_n")}
             traj = lab["trajectory"]
             starts = np.flatnonzero(np.r_[True, traj[1:] != traj[:-1]])
             ends = np.r_[starts[1:], traj.size]
             for s, e in zip(starts, ends):
-                acc = f["signal"][s:e]
+                acc = f["signal"][s:e] if opts.vibration else None
                 l10 = _l10(c_n, exponent, float(lab["speed_rpm"][s]), float(lab["radial_load_n"][s]))
+                life_s.append(float(lab["life_s"][s]))
+                l10_s.append(l10)
                 x = inputs(acc, fs, lab["t_s"][s:e], interval, l10, opts)
                 rng = np.random.default_rng([int(opts.seed), int(traj[s])])
                 take = np.sort(rng.choice(e - s, size=min(int(opts.samples_per_life), e - s), replace=False))
@@ -247,7 +257,7 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
         raise ConfigError("--data: no life to train on")
     return {"x": np.concatenate(xs), "y": np.concatenate(ys), "w": np.concatenate(ws) / n_lives, "data": data,
             "spec": specs[0], "fs_hz": fs, "interval_s": interval, "c_n": c_n, "exponent": exponent,
-            "lives": n_lives}
+            "lives": n_lives, "life_s": np.array(life_s), "l10_s": np.array(l10_s)}
 
 
 def fit_arrays(x: np.ndarray, y: np.ndarray, w: np.ndarray, opts: RulOptions = RulOptions(), progress=None) -> dict:
@@ -288,13 +298,18 @@ def train(paths: Sequence[str | Path], out: str | Path, opts: RulOptions = RulOp
     from .._version import __version__
     from ..io.atomic import atomic_path
 
+    if opts.regressor not in REGRESSORS:
+        raise ConfigError(f"rul option regressor = {opts.regressor!r}: one of {', '.join(REGRESSORS)}")
     d = training_inputs(paths, opts)
     x = d["x"]
-    fit = fit_arrays(x, d["y"], d["w"], opts, progress)
+    if regressor_of(opts) == "lognormal":
+        fit = fit_prior(d, opts)
+    else:
+        fit = fit_arrays(x, d["y"], d["w"], opts, progress)
     ckpt = {"task": TASK, "format": FORMAT, "version": __version__, "options": asdict(opts),
             "features": list(FEATURES), "n_inputs": int(x.shape[1]),
-            "state_dict": fit["state_dict"], "x_mean": fit["x_mean"], "x_std": fit["x_std"],
-            "y_mean": fit["y_mean"], "y_std": fit["y_std"],
+            "state_dict": fit.get("state_dict"), "x_mean": fit.get("x_mean"), "x_std": fit.get("x_std"),
+            "y_mean": fit.get("y_mean"), "y_std": fit.get("y_std"), "prior": fit.get("prior"),
             "fs_hz": d["fs_hz"], "interval_s": d["interval_s"], "dynamic_load_rating_n": d["c_n"],
             "life_exponent": d["exponent"], "data": d["data"], "lives": d["lives"],
             "snapshots": int(x.shape[0]), "lives_config": json.dumps(d["spec"], sort_keys=True),
@@ -307,6 +322,72 @@ def train(paths: Sequence[str | Path], out: str | Path, opts: RulOptions = RulOp
     return ckpt
 
 
+REGRESSORS = ("lognormal", "mlp")
+
+
+def regressor_of(opts: RulOptions) -> str:
+    """The regressor used: ``opts.regressor``, but the perceptron wherever the vibration inputs are on (the
+    log-normal prior reads age and L10 only)."""
+    return "mlp" if opts.vibration else opts.regressor
+PRIOR_NODES = 400      # equal-probability quantiles of the life distribution
+PRIOR_AGES = 256       # ages (log-spaced) at which the prior's RUL is optimised, interpolated between
+PRIOR_CANDIDATES = 1200  # candidate RULs (log-spaced, 1 s to the longest life)
+
+
+def prior_rul(t_s: np.ndarray, mu: float, sigma: float, interval_s: float) -> np.ndarray:
+    """The RUL (s) at ages ``t_s`` that maximises the expected PHM 2012 accuracy when the life L is
+    log-normal (ln L ~ N(mu, sigma^2), L in s) and the bearing has lived to t: the residual life L - t of
+    the lives longer than t, each weighted by 1 / L (a life's snapshots, or cuts, lie uniformly over it:
+    an age t comes from a life L with density proportional to p(L) / L).  The quantiles of L at
+    ``PRIOR_NODES`` equal steps of probability stand for the distribution; the optimum is taken over
+    ``PRIOR_CANDIDATES`` log-spaced RULs at ``PRIOR_AGES`` log-spaced ages and interpolated in ln age.  Past
+    the longest node: ``interval_s``."""
+    from scipy.special import ndtri
+
+    from .metrics import phm2012_accuracy
+
+    t_s = np.asarray(t_s, dtype=np.float64)
+    if t_s.size == 0:
+        return t_s.copy()
+    lives = np.exp(mu + sigma * ndtri((np.arange(PRIOR_NODES) + 0.5) / PRIOR_NODES))
+    cand = np.exp(np.linspace(0.0, math.log(max(lives[-1], 2.0)), PRIOR_CANDIDATES))
+    ages = np.exp(np.linspace(math.log(max(t_s.min(), 0.0) + interval_s), math.log(t_s.max() + interval_s),
+                              PRIOR_AGES)) - interval_s
+    best = np.empty(ages.size)
+    for i, t in enumerate(ages):
+        alive = lives > t
+        if not alive.any():
+            best[i] = interval_s
+            continue
+        rul, w = lives[alive] - t, 1.0 / lives[alive]
+        expected = phm2012_accuracy(np.broadcast_to(rul, (cand.size, rul.size)), cand[:, None]) @ w
+        best[i] = cand[int(np.argmax(expected))]
+    if ages.size == 1 or ages[-1] <= ages[0]:
+        return np.full(t_s.size, best[0])
+    return np.exp(np.interp(np.log(t_s + interval_s), np.log(ages + interval_s), np.log(best)))
+
+
+def fit_prior(d: dict, opts: RulOptions) -> dict:
+    """The log-normal life law of the training lives (maximum likelihood: the mean and standard deviation
+    of ln life, in units of L10 where ``condition`` is on), and its training accuracy on the sampled
+    snapshots of :func:`training_inputs`."""
+    from .metrics import phm2012_accuracy
+
+    ln_life = np.log(d["life_s"] / (d["l10_s"] if opts.condition else 1.0))
+    mu, sigma = float(ln_life.mean()), float(ln_life.std())
+    if not sigma > 0:
+        raise ConfigError("the log-normal prior needs lives of more than one length")
+    t = np.exp(d["x"][:, -2 if opts.condition else -1]) - d["interval_s"]
+    pred = np.empty(t.size)
+    shift = d["x"][:, -1] if opts.condition else np.zeros(t.size)
+    for value in np.unique(shift):
+        sel = shift == value
+        pred[sel] = prior_rul(t[sel], mu + float(value), sigma, d["interval_s"])
+    acc = float(np.sum(d["w"] * phm2012_accuracy(np.exp(d["y"]), pred)))
+    return {"prior": {"mu": mu, "sigma": sigma, "unit": "L10" if opts.condition else "s"},
+            "history": [{"step": 0, "loss": 1.0 - acc, "train_accuracy": acc}]}
+
+
 class RulModel:
     """A trained model file, as a predictor of :func:`generator.life.evaluate.evaluate`."""
 
@@ -314,12 +395,13 @@ class RulModel:
         import torch
 
         self.ckpt = ckpt
-        self.opts = RulOptions(**ckpt["options"])
-        self.net = _net(int(ckpt["n_inputs"]), self.opts.hidden)
-        self.net.load_state_dict(ckpt["state_dict"])
-        self.net.eval()
+        self.opts = RulOptions(**{"regressor": "mlp", **ckpt["options"]})  # files before the prior: the perceptron
         self._torch = torch
-        self.x_mean, self.x_std = np.array(ckpt["x_mean"]), np.array(ckpt["x_std"])
+        if regressor_of(self.opts) == "mlp":
+            self.net = _net(int(ckpt["n_inputs"]), self.opts.hidden)
+            self.net.load_state_dict(ckpt["state_dict"])
+            self.net.eval()
+            self.x_mean, self.x_std = np.array(ckpt["x_mean"]), np.array(ckpt["x_std"])
 
     @classmethod
     def load(cls, path: str | Path) -> RulModel:
@@ -357,6 +439,10 @@ class RulModel:
         if self.opts.condition and l10 is None:
             raise ConfigError(f"{run.run_id}: the model needs the run's speed and load (a PRONOSTIA name "
                               "BearingC_N gives them)")
+        if regressor_of(self.opts) == "lognormal":
+            prior = self.ckpt["prior"]
+            return prior_rul(run.t_s, prior["mu"] + (math.log(l10) if self.opts.condition else 0.0), prior["sigma"],
+                             self.ckpt["interval_s"])
         x = inputs(run.acc, run.fs_hz, run.t_s, self.ckpt["interval_s"], l10, self.opts)
         with self._torch.no_grad():
             z = self.net(self._torch.from_numpy(((x - self.x_mean) / self.x_std).astype(np.float32)))[:, 0]
