@@ -135,7 +135,8 @@ def test_floor_band_splits_the_floor_mean_square():
     spec = tj.load_spec(CONFIG,
                         {"degradation.floor_band_fraction": 0.3, "degradation.floor_band_hz": 5000.0})
     ov = tj.snapshot_overrides(spec, state, 1800.0, 4000.0, 1)
-    assert ov["signal.noise_rms"] ** 2 + ov["background.band_rms"] ** 2 == pytest.approx((state.floor_rms_g * tj.G0) ** 2)
+    floor = state.floor_rms_g * tj.G0
+    assert ov["signal.noise_rms"] ** 2 + ov["background.band_rms"] ** 2 == pytest.approx(floor ** 2)
     assert ov["background.band_rms"] ** 2 == pytest.approx(0.3 * (state.floor_rms_g * tj.G0) ** 2)
     assert ov["background.band_hz"] == 5000.0
     taken = tj.load_spec(CONFIG,

@@ -229,7 +229,8 @@ def test_default_model_is_the_lognormal_prior_of_its_lives(tmp_path, lives_file,
     run = Run("Bearing1_9", run.t_s, run.acc, run.fs_hz, run.channels)
     l10 = model.dg.l10_seconds(4000.0, 4000.0, 1800.0)
     np.testing.assert_allclose(model.RulModel.load(tmp_path / "p.pt").predict(run),
-                               model.prior_rul(run.t_s, ckpt["prior"]["mu"] + np.log(l10), ckpt["prior"]["sigma"], 10.0))
+                               model.prior_rul(run.t_s, ckpt["prior"]["mu"] + np.log(l10), ckpt["prior"]["sigma"],
+                                               10.0))
     with pytest.raises(ConfigError, match="rul option regressor = 'nope': one of lognormal, mlp"):
         model.train([lives_file], tmp_path / "n.pt", model.RulOptions(regressor="nope"))
     # a model file written before the prior (no regressor in its options) is the perceptron
