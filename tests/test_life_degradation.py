@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from scipy.integrate import solve_ivp
 
 from generator.errors import ConfigError
 from generator.life import degradation as dg
+from generator.life import runs
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "pronostia.toml"
 
@@ -164,3 +166,25 @@ def test_floor_band_energies_of_simulated_snapshots():
     expect = 0.5 * np.array([1000, 2000, 3000, 6800]) / nyq + 0.5 * np.array([0.0, 0.25, 0.75, 0.0])
     np.testing.assert_allclose(e / e.sum(), expect, atol=0.02)
     assert math.sqrt(e.sum()) == pytest.approx(spec.degradation.floor_rms_g, rel=0.05)
+
+
+_PRONOSTIA = Path(os.environ.get(runs.ENV_DIR) or Path(__file__).resolve().parent.parent.parent / "shared" / "pronostia")
+
+
+@pytest.mark.skipif(not (_PRONOSTIA / "Bearing1_1.npz").exists(),
+                    reason=f"PRONOSTIA runs not found in {_PRONOSTIA} (set FAULTGEN_PRONOSTIA_DIR)")
+def test_pronostia_life_law_is_the_fit_to_the_six_learning_lives():
+    # configs/pronostia.toml's log-normal initiation: maximum likelihood on ln((life - 740 s) / L10) of the
+    # six learning runs (740 s: the simulated spall propagation's median), rounded
+    from generator.life import trajectory as tj
+
+    conditions = {"1": (1800.0, 4000.0), "2": (1650.0, 4200.0), "3": (1500.0, 5000.0)}
+    ln_x = []
+    for run in runs.read_runs(_PRONOSTIA):
+        speed, load = conditions[run.run_id[7]]
+        ln_x.append(math.log((run.life_s - 740.0) / dg.l10_seconds(4000.0, load, speed)))
+    deg = tj.load_spec(CONFIG).degradation
+    assert len(ln_x) == 6
+    assert deg.initiation_life_factor * float(dg.reliability_factor(0.5)) == pytest.approx(math.exp(np.mean(ln_x)),
+                                                                                         rel=0.01)
+    assert deg.initiation_log_sigma == pytest.approx(np.std(ln_x), abs=0.005)
