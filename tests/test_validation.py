@@ -77,7 +77,7 @@ def test_every_table_meets_every_failure_class():
     classes = {(t.name, c) for t, c, *_ in CASES}
     for name in names:
         assert {c for n, c in classes if n == name} >= {"out of range", "wrong type", "missing", "unknown"}, name
-    assert {n for n, c in classes if c == "not one of the choices"} == {"simulator", "training", "adaptation"}
+    assert {n for n, c in classes if c == "not one of the choices"} == {"simulator", "training", "adaptation", "rul"}
 
 
 @pytest.mark.parametrize("table, failure, key, value, expected", CASES,
