@@ -145,12 +145,15 @@ def train(data: str | Path | Sequence[str | Path], out: str | Path | None, *, re
 def evaluate(model: str | Path, index: str | Path | None = None, *, cwru: str | Path | None = None,
              channel: str | None = None, records: Sequence[int | str] | None = None,
              stride: int | None = None, runs: str | Path | None = None,
-             truth: str | Path | None = None) -> dict[str, Any]:
+             truth: str | Path | None = None, speed_rpm: float | None = None,
+             load_n: float | None = None) -> dict[str, Any]:
     """Evaluate a model file on labelled real records, as ``faultgen evaluate``.
 
     A RUL model (``faultgen train --task rul``) is scored on the run-to-failure runs of ``runs`` (a folder
-    of ``.npz`` runs and/or ``acc_NNNNN.csv`` folders), cut at 0.1..0.9 of each life, or, with ``truth``
-    (a CSV ``run,actual_rul_s``), at each run's last snapshot: :func:`generator.life.evaluate.evaluate_model`.
+    of ``.npz`` runs and/or ``acc_NNNNN.csv`` folders, a run-to-failure index CSV, or simulated lives),
+    cut at 0.1..0.9 of each life, or, with ``truth`` (a CSV ``run,actual_rul_s``), at each run's last snapshot:
+    :func:`generator.life.evaluate.evaluate_model`; ``speed_rpm`` and ``load_n``: the condition of every run
+    (default: each run's own, from its index row, its simulated life or its PRONOSTIA name).
 
     The records: ``index`` (a record-index CSV, or a :class:`~generator.realdata.index.RecordIndex`) or
     ``cwru`` (a folder of CWRU records; neither: ``$FAULTGEN_CWRU_DIR``, else the per-user data folder),
@@ -162,16 +165,16 @@ def evaluate(model: str | Path, index: str | Path | None = None, *, cwru: str | 
     from .ml.evaluate import evaluate_cwru, evaluate_index
     from .realdata.cwru import check_channel, default_dir
 
-    if runs is not None or truth is not None:
+    if runs is not None or truth is not None or speed_rpm is not None or load_n is not None:
         from .life.evaluate import evaluate_model, load_inputs, model_task
 
         if index is not None or cwru is not None:
             raise ConfigError("evaluate: runs= scores a RUL model; index= and cwru= a fault classifier")
         if runs is None:
-            raise ConfigError("evaluate: truth= needs runs=")
+            raise ConfigError("evaluate: truth=, speed_rpm= and load_n= need runs=")
         if model_task(model) != "rul":
             raise ConfigError(f"{model}: not a RUL model (`faultgen train --task rul` writes them); runs= needs one")
-        return evaluate_model(load_inputs(model, runs, truth))
+        return evaluate_model(load_inputs(model, runs, truth, speed_rpm=speed_rpm, load_n=load_n))
     if index is not None and cwru is not None:
         raise ConfigError("evaluate: give the records as index= or cwru=, not both")
     if stride is not None and stride < 1:

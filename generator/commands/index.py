@@ -34,6 +34,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed-rpm", type=float, default=None, metavar="RPM",
                    help="shaft speed where no pattern gives it (default: the file's own, a number named like rpm "
                         "beside the signal)")
+    p.add_argument("--load-n", type=float, default=None, metavar="N",
+                   help="with --runs: the radial load of every run whose name does not give it (a RUL model needs "
+                        "each run's speed and load)")
     scale = p.add_mutually_exclusive_group()
     scale.add_argument("--scale", type=float, default=None, help="factor to m/s^2 of every record (default 1)")
     scale.add_argument("--unit", default=None, help="the records' unit instead: m/s^2, g, mg or mm/s^2")
@@ -75,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.runs:
         return _index_runs(args)
+    if args.load_n is not None:
+        raise ConfigError("--load-n: an option of --runs (the load of run-to-failure runs)")
     if not args.pattern:
         raise ConfigError("--pattern is required (or --runs for a folder of run-to-failure runs)")
     notes: list[str] = []  # printed once the index is written: a refusal stays one line
@@ -125,7 +130,8 @@ def _index_runs(args: argparse.Namespace) -> int:
         if given:
             raise ConfigError(f"{flag}: not with --runs (a run's snapshots are listed from its files: give "
                               "--fs-hz, --speed-rpm, --bearing or --out)")
-    idx = index_runs(args.dir, fs_hz=args.fs_hz, speed_rpm=args.speed_rpm, bearing=args.bearing, out=args.out)
+    idx = index_runs(args.dir, fs_hz=args.fs_hz, speed_rpm=args.speed_rpm, bearing=args.bearing, out=args.out,
+                     load_n=args.load_n)
     if args.out:
         runs = list(dict.fromkeys(r.extra["run"] for r in idx.rows))
         print(f"{len(idx.rows)} snapshots of {len(runs)} run{'s' * (len(runs) != 1)} ({', '.join(runs)}) -> "

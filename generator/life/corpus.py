@@ -267,13 +267,17 @@ def corpus_files(path: str | Path, verify: bool = True):
 
 
 def open_lives(path: str | Path, verify: bool = True):
-    """The :class:`generator.io.snapshot.CorpusSnapshot` of a lives corpus folder (see :func:`corpus_files`)."""
+    """The :class:`generator.io.snapshot.CorpusSnapshot` of a lives corpus folder (see :func:`corpus_files`), or
+    of one lives file: a shard beside the manifest that lists it is checked against it (its size and, with
+    ``verify``, its sha256), as :func:`generator.io.snapshot.open_corpus` checks a records shard."""
     from ..io.snapshot import open_corpus
 
     path = Path(path)
-    doc = manifest.read_manifest(path) if path.is_dir() else None
-    if doc is not None:
-        if not isinstance(doc.get("config"), dict) or doc["config"].get("kind") != KIND:
+    folder = path if path.is_dir() else path.parent
+    doc = manifest.read_manifest(folder) if path.is_dir() or (folder / manifest.MANIFEST).is_file() else None
+    lives_doc = doc is not None and isinstance(doc.get("config"), dict) and doc["config"].get("kind") == KIND
+    if doc is not None and path.is_dir():
+        if not lives_doc:
             raise ConfigError(f"{path / manifest.MANIFEST}: not a corpus of simulated lives (`faultgen life "
                               "simulate CONFIG --out DIR` writes them; `faultgen sweep` a corpus of records)")
         note = manifest.incomplete_note(doc)
@@ -285,10 +289,10 @@ def open_lives(path: str | Path, verify: bool = True):
             return open_corpus(path, verify=verify, allow_incomplete=True)
         except ConfigError as exc:  # a damaged shard: the advice for a corpus of lives, not of records
             text = str(exc)
-            if doc is None or "rerun the sweep" not in text:
+            if not lives_doc or "rerun the sweep" not in text:
                 raise
             raise ConfigError(f"{text.split(';')[0]}; rerun the same faultgen life simulate command with --resume "
-                              "to simulate it again") from None
+                              f"to simulate it again (faultgen inspect {folder} --verify checks every shard)") from None
 
 
 def read_runs(path: str | Path) -> list:
@@ -300,11 +304,16 @@ def read_runs(path: str | Path) -> list:
 
 
 def data_files(paths: Sequence[str | Path]) -> list[Path]:
-    """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`);
-    files (and paths that do not exist, for the caller to refuse) as they are."""
+    """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`), and
+    each file beside a manifest checked against it (:func:`open_lives`); other files (and paths that do not
+    exist, for the caller to refuse) as they are."""
     out: list[Path] = []
     for p in [paths] if isinstance(paths, (str, Path)) else paths:
-        out.extend(corpus_files(p) if is_corpus(p) else [Path(p)])
+        p = Path(p)
+        if is_corpus(p) or (p.is_file() and (p.parent / manifest.MANIFEST).is_file()):
+            out.extend(corpus_files(p))  # a shard given on its own: checked against its folder's manifest
+        else:
+            out.append(p)
     return out
 
 

@@ -77,9 +77,17 @@ class LivesFileSource:
             if self._h5 is not None:  # the parent's handle, inherited at a fork: never used here
                 _INHERITED.append(self._h5)
             self._check()
-            self._h5, self._pid = h5py.File(self.path, "r"), os.getpid()
+            try:
+                self._h5, self._pid = h5py.File(self.path, "r"), os.getpid()
+            except OSError as exc:
+                raise ConfigError(f"{self.path}: not a readable HDF5 file ({exc})".splitlines()[0]) from None
             self._check()
-        return self._h5["signal"]
+        try:
+            return self._h5["signal"]
+        except (OSError, KeyError) as exc:
+            from .trajectory import damaged
+
+            raise damaged(self.path, "signal", exc) from None
 
     @property
     def length(self) -> int:
@@ -89,7 +97,13 @@ class LivesFileSource:
         """float32 [len(rows), channels, samples] of the snapshots ``rows`` (any order, repeats allowed)."""
         rows = np.asarray(rows, dtype=np.int64)
         uniq, inverse = np.unique(rows, return_inverse=True)
-        block = self._signal()[uniq.tolist()] if uniq.size else np.zeros((0, 2, self.length), np.float32)
+        signal = self._signal()
+        try:
+            block = signal[uniq.tolist()] if uniq.size else np.zeros((0, 2, self.length), np.float32)
+        except OSError as exc:  # a damaged chunk: one line naming the file and the snapshots
+            from .trajectory import damaged
+
+            raise damaged(self.path, f"signal rows {uniq[0]}..{uniq[-1]}", exc) from None
         return np.asarray(block, dtype=np.float32)[inverse]
 
     def close(self) -> None:

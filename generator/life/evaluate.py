@@ -134,6 +134,40 @@ def scored_cuts(runs: Sequence[Run], truth: dict[str, float] | None = None,
     return [Cut(r.run_id, float("nan"), r.n_snapshots - 1, float(r.t_s[-1]), truth[r.run_id]) for r in runs]
 
 
+SPACING_TOLERANCE = 0.05
+"""How far (a fraction of the median) an interval between snapshots may lie from the median interval before a
+run counts as unevenly spaced."""
+
+
+def sampling_note(run: Run, fractions: Sequence[float] | None) -> dict:
+    """How a run's snapshots serve the evaluation: ``even`` (every interval within :data:`SPACING_TOLERANCE` of
+    the median), the smallest, median and largest interval, and (``fractions``: complete runs) how many distinct
+    snapshots the cuts fall on; ``warning``: one line, or None where the run is evenly spaced and each cut has a
+    snapshot of its own."""
+    d = np.diff(run.t_s)
+    med = float(np.median(d)) if d.size else float("nan")
+    even = bool(d.size == 0 or np.all(np.abs(d - med) <= SPACING_TOLERANCE * med))
+    note: dict[str, Any] = {"even": even, "interval_min_s": float(d.min()) if d.size else None,
+                            "interval_median_s": med if d.size else None,
+                            "interval_max_s": float(d.max()) if d.size else None,
+                            "cuts": None, "distinct_cut_snapshots": None, "warning": None}
+    problems = []
+    if not even:
+        problems.append(f"unevenly spaced (intervals {d.min():g} to {d.max():g} s, median {med:g} s)")
+    if fractions is not None and run.n_snapshots >= 2:
+        idx = [c.index for c in cuts(run, fractions)]
+        distinct = sorted(set(idx))
+        note["cuts"], note["distinct_cut_snapshots"] = len(idx), len(distinct)
+        if len(distinct) < len(idx):
+            most = max(distinct, key=idx.count)
+            problems.append(f"its {len(idx)} cuts fall on {len(distinct)} distinct snapshot(s) (snapshot {most} "
+                            f"takes {idx.count(most)} of them)")
+    if problems:
+        note["warning"] = (f"run {run.run_id}: {run.n_snapshots} snapshots, {'; '.join(problems)}: its scores "
+                           "(the model's and the bars') measure little")
+    return note
+
+
 def _mean(values) -> float | None:
     """The mean of the values that are not None (None when none is)."""
     kept = [v for v in values if v is not None]
@@ -147,7 +181,8 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
     """Score ``predict`` on ``runs`` (see the module docstring).
 
     Returns ``{"phm2012_score", "mape", "alpha_lambda_accuracy", "alpha_accuracy", "hi_monotonicity",
-    "hi_trendability", "runs": [one row per cut: run, cut_fraction, t_cut_s, actual_rul_s, predicted_rul_s,
+    "hi_trendability", "warnings" (one line per run whose snapshots are unevenly spaced or too few for the cuts:
+    :func:`sampling_note`, also each run's ``sampling``), "runs": [one row per cut: run, cut_fraction, t_cut_s, actual_rul_s, predicted_rul_s,
     percent_error, accuracy], "per_run": [one row per run], "series": {run: t_s, true_rul_s,
     predicted_rul_s, health_indicator at every snapshot}}``.  ``health_indicator=None``: no indicator (its
     entries None)."""
@@ -182,7 +217,10 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
             raise ConfigError(f"{run.run_id}: the health indicator must give one value per snapshot "
                               f"({run.n_snapshots}), got {hi.size}")
         hi_ok = hi is not None and hi.size >= 2 and bool(np.all(np.isfinite(hi)))
+        cond = run.condition
         per_run.append({"run": run.run_id, "snapshots": run.n_snapshots, "t_last_s": float(run.t_s[-1]),
+                        "speed_rpm": None if cond is None else cond[0], "load_n": None if cond is None else cond[1],
+                        "sampling": sampling_note(run, fractions if truth is None else None),
                         "t_eol_s": t_eol, "alpha_lambda_accuracy": al["accuracy"],
                         "alpha_lambda_passed": [passed.get(lam) for lam in lambdas], "t_lambda_s": t_lam,
                         "alpha_accuracy": metrics.alpha_accuracy(true_rul, full, alpha),
@@ -210,6 +248,7 @@ def evaluate(runs: Sequence[Run], predict: Predictor, truth: dict[str, float] | 
             "hi_trendability": metrics.trendability(his) if truth is None and len(his) >= 2 else None,
             "alpha": float(alpha), "lambdas": [float(x) for x in lambdas],
             "cut_fractions": None if truth is not None else [float(f) for f in fractions],
+            "warnings": [p["sampling"]["warning"] for p in per_run if p["sampling"]["warning"]],
             "runs": rows, "per_run": per_run, "series": series}
 
 
@@ -245,6 +284,7 @@ class RulInputs:
     model_path: str
     runs_dir: str
     truth_path: str | None
+    source: str = "runs"
 
 
 def _sha256(path: Path) -> str:
@@ -255,17 +295,107 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def run_source(source: str | Path) -> str:
+    """What ``source`` holds: ``"index"`` (a record index ``.csv`` of run-to-failure snapshots, ``faultgen
+    index DIR --runs``), ``"lives"`` (a lives corpus folder or a lives ``.h5`` file of ``faultgen life
+    simulate``), ``"run"`` (one ``.npz`` run) or ``"runs"`` (a folder of ``.npz`` runs and/or folders of
+    ``acc_NNNNN.csv`` files, or one such folder)."""
+    from ..io.manifest import MANIFEST
+    from .runs import acc_files, find_runs
+
+    p = Path(source)
+    suffix = p.suffix.lower()
+    if p.is_file() and suffix == ".csv":
+        return "index"
+    if p.is_file() and suffix in (".h5", ".hdf5"):
+        return "lives"
+    if p.is_file() and suffix == ".npz":
+        return "run"
+    if p.is_dir() and not acc_files(p) and not find_runs(p) and ((p / MANIFEST).is_file() or any(p.glob("*.h5"))):
+        return "lives"
+    return "runs"
+
+
+def source_files(source: str | Path) -> list[Path]:
+    """The files an evaluation of ``source`` reads (what ``--json`` and ``--plot`` must not overwrite)."""
+    from .runs import find_runs
+
+    p = Path(source)
+    kind = run_source(p)
+    if kind in ("index", "run") or (kind == "lives" and p.is_file()):
+        return [p]
+    if kind == "lives":
+        return sorted(p.glob("*.h5")) + [p / "manifest.json"]
+    return [Path(x) for x in find_runs(p)] if p.is_dir() else []
+
+
+def read_source(source: str | Path) -> list[Run]:
+    """The runs of ``source`` (:func:`run_source`): an index's runs (:func:`generator.life.runs.runs_from_index`,
+    each with its speed and load columns), simulated lives as runs (:func:`generator.life.corpus.read_runs`,
+    each with its condition; a corpus folder's shards checked against its manifest), one ``.npz`` run, or every
+    run of a folder (:func:`generator.life.runs.read_runs`)."""
+    from . import corpus
+    from .runs import acc_files, read_run, read_runs, runs_from_index
+
+    p = Path(source)
+    kind = run_source(p)
+    if kind == "index":
+        return runs_from_index(p)
+    if kind == "lives":
+        return corpus.read_runs(p)
+    if kind == "run" or (p.is_dir() and acc_files(p)):
+        return [read_run(p)]
+    return read_runs(p)
+
+
+def with_condition(runs: Sequence[Run], speed_rpm: float | None = None, load_n: float | None = None,
+                   needed: bool = True, where: str = "--runs") -> list[Run]:
+    """``runs`` with ``speed_rpm`` and ``load_n`` (one condition for every run; None: each run's own, from its
+    index row, its simulated life or its PRONOSTIA name ``BearingC_N``) set.  Refused in one line: a value that is
+    not > 0; a value far (:data:`generator.realdata.runfolders.SPEED_TOLERANCE`) from the run's own; with
+    ``needed`` (a model that reads the condition), a run whose speed or load nothing gives."""
+    from ..realdata.runfolders import SPEED_TOLERANCE
+
+    for flag, value in (("--speed-rpm", speed_rpm), ("--load-n", load_n)):
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{flag} {value}: must be a number > 0 ({'rpm' if 'speed' in flag else 'N'})")
+    out = []
+    for run in runs:
+        own = run.condition
+        own_speed = run.speed_rpm if run.speed_rpm is not None else (own[0] if own else None)
+        own_load = run.load_n if run.load_n is not None else (own[1] if own else None)
+        for flag, given, mine, unit in (("--speed-rpm", speed_rpm, own_speed, "rpm"),
+                                        ("--load-n", load_n, own_load, "N")):
+            if given is not None and mine is not None and abs(given - mine) > SPEED_TOLERANCE * mine:
+                raise ConfigError(f"{flag} {given:g}: run {run.run_id} of {where} ran at {mine:g} {unit} (its "
+                                  f"{'index row' if run.source == 'index' else 'simulated life' if run.source == 'simulated' else 'PRONOSTIA name'})")
+        if speed_rpm is not None or load_n is not None:
+            run = replace(run, speed_rpm=float(speed_rpm) if speed_rpm is not None else run.speed_rpm,
+                          load_n=float(load_n) if load_n is not None else run.load_n)
+        if needed and run.condition is None:
+            has_speed, has_load = run.speed_rpm is not None, run.load_n is not None
+            what = "load" if has_speed else "speed" if has_load else "speed and load"
+            raise ConfigError(f"run {run.run_id} of {where}: the model needs the run's {what}; give --speed-rpm RPM "
+                              "and --load-n N (one condition for every run), an index with speed_rpm and load_n "
+                              "columns (faultgen index DIR --runs --speed-rpm RPM --load-n N --out INDEX.csv), or "
+                              "name the run BearingC_N (PRONOSTIA's condition C)")
+        out.append(run)
+    return out
+
+
 def load_inputs(model_path: str | Path, runs_dir: str | Path, truth_path: str | Path | None = None,
-                warn: Callable[[str], None] | None = None) -> RulInputs:
-    """The model (:meth:`generator.life.model.RulModel.load`), every run of ``runs_dir``
-    (:func:`generator.life.runs.read_runs`) and the truth file (:func:`read_truth`), checked against each
-    other (:func:`check_runs`; rows of the truth file naming no run of the folder are left out, with one
-    ``warn`` line)."""
+                warn: Callable[[str], None] | None = None, speed_rpm: float | None = None,
+                load_n: float | None = None) -> RulInputs:
+    """The model (:meth:`generator.life.model.RulModel.load`), the runs of ``runs_dir`` (:func:`read_source`: a
+    folder of runs, a run-to-failure index, simulated lives), each with its condition (:func:`with_condition`:
+    ``speed_rpm`` and ``load_n`` for every run, else each run's own) and the truth file (:func:`read_truth`),
+    checked against each other (:func:`check_runs`; rows of the truth file naming no run are left out, with
+    one ``warn`` line)."""
     from .model import RulModel
-    from .runs import read_runs
 
     model = RulModel.load(model_path)
-    runs = read_runs(runs_dir)
+    runs = with_condition(read_source(runs_dir), speed_rpm, load_n, needed=bool(model.opts.condition),
+                          where=str(runs_dir))
     truth = read_truth(truth_path) if truth_path is not None else None
     if truth is not None:
         missing = [r.run_id for r in runs if r.run_id not in truth]
@@ -282,11 +412,11 @@ def load_inputs(model_path: str | Path, runs_dir: str | Path, truth_path: str | 
                                    f"{', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}; left out")
             truth = {k: v for k, v in truth.items() if k not in extra}
     return RulInputs(model, runs, truth, str(model_path), str(runs_dir),
-                     None if truth_path is None else str(truth_path))
+                     None if truth_path is None else str(truth_path), run_source(runs_dir))
 
 
 def evaluate_model(inputs: RulInputs, fractions: Sequence[float] = CUT_FRACTIONS, alpha: float = 0.2,
-                   lambdas: Sequence[float] = LAMBDAS) -> dict:
+                   lambdas: Sequence[float] = LAMBDAS, warn: Callable[[str], None] | None = None) -> dict:
     """The model's :func:`evaluate` (its own health indicator) and the bars of the same cuts: the best
     constant RUL and the best ``RUL = k x age`` (:func:`generator.life.baselines.best_constant`,
     :func:`~generator.life.baselines.best_proportional`, tuned on the answers), each also scored by
@@ -294,6 +424,11 @@ def evaluate_model(inputs: RulInputs, fractions: Sequence[float] = CUT_FRACTIONS
     m, runs, truth = inputs.model, inputs.runs, inputs.truth
     res = evaluate(runs, m.predict, truth=truth, fractions=fractions, alpha=alpha,
                    health_indicator=m.health_indicator, lambdas=lambdas)
+    if res["warnings"]:
+        from ..errors import warn as user_warning
+
+        for line in res["warnings"]:  # one line per run whose snapshots cannot carry the cuts
+            (warn or user_warning)(line)
     cut_list = scored_cuts(runs, truth, fractions)
     c, c_score = baselines.best_constant(cut_list)
     k, k_score = baselines.best_proportional(cut_list)
@@ -305,7 +440,8 @@ def evaluate_model(inputs: RulInputs, fractions: Sequence[float] = CUT_FRACTIONS
     ckpt = getattr(m, "ckpt", None)
     out = {"model": inputs.model_path, "model_sha256": _sha256(Path(inputs.model_path)),
            "model_lives": ckpt.get("lives") if isinstance(ckpt, dict) else None,
-           "runs_dir": inputs.runs_dir, "truth": inputs.truth_path, "runs": len(runs), "cuts": len(cut_list),
+           "runs_dir": inputs.runs_dir, "runs_source": inputs.source, "truth": inputs.truth_path, "runs": len(runs),
+           "cuts": len(cut_list),
            "cut_fractions": res["cut_fractions"], "alpha": res["alpha"], "lambdas": res["lambdas"]}
     for key in ("phm2012_score", "mape", "alpha_lambda_accuracy", "alpha_accuracy", "hi_monotonicity",
                 "hi_trendability"):
@@ -320,6 +456,7 @@ def evaluate_model(inputs: RulInputs, fractions: Sequence[float] = CUT_FRACTIONS
                 "best_proportional_alpha_accuracy": bars["best_proportional"]["alpha_accuracy"]})
     out["beats_best_constant"] = out["phm2012_score"] > c_score
     out["beats_best_proportional"] = out["phm2012_score"] > k_score
+    out["warnings"] = res["warnings"]
     out["rows"] = res["runs"]
     out["per_run"] = res["per_run"]
     out["series"] = res["series"]

@@ -191,7 +191,7 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
     import h5py
 
     from .corpus import data_files
-    from .trajectory import FILE_TYPE
+    from .trajectory import FILE_TYPE, open_lives_h5
 
     paths = data_files(paths)  # a corpus folder: its shards, checked against its manifest
     xs, ys, ws, data, specs = [], [], [], [], []
@@ -203,7 +203,7 @@ def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
         if not p.is_file():
             raise ConfigError(f"--data {p}: no such file (a file of simulated lives, `faultgen life simulate`)")
         try:
-            f = h5py.File(p, "r")
+            f = open_lives_h5(p)  # a read that fails names the file
         except OSError as exc:
             raise ConfigError(f"--data {p}: not a readable HDF5 file ({exc})".splitlines()[0]) from None
         with f:

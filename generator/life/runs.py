@@ -45,6 +45,8 @@ class Run:
     unit: str = "g"
     source: str = ""
     clock_s: np.ndarray | None = field(default=None, repr=False)
+    speed_rpm: float | None = None
+    load_n: float | None = None
 
     @property
     def n_snapshots(self) -> int:
@@ -63,8 +65,13 @@ class Run:
 
     @property
     def condition(self) -> tuple[float, float] | None:
-        """(speed rpm, radial load N) of a PRONOSTIA run named ``BearingC_N``; None for another name."""
-        return condition_of(self.run_id)
+        """(speed rpm, radial load N): the run's own ``speed_rpm`` and ``load_n`` (given by a record index, a
+        simulated life or the caller), each else that of a PRONOSTIA run named ``BearingC_N``; None while
+        either is unknown."""
+        named = condition_of(self.run_id) or (None, None)
+        speed = self.speed_rpm if self.speed_rpm is not None else named[0]
+        load = self.load_n if self.load_n is not None else named[1]
+        return None if speed is None or load is None else (float(speed), float(load))
 
     def rul_s(self) -> np.ndarray:
         """The remaining useful life at each snapshot, ``life_s - t_s``."""
@@ -179,7 +186,8 @@ def runs_from_index(index) -> list[Run]:
     :class:`~generator.realdata.index.RecordIndex` or its CSV file): the rows of each ``run``, in time
     order, each snapshot read from its file (an ``acc_NNNNN.csv``, or snapshot ``snapshot`` of an ``.npz``
     run's ``acc``), in g (``scale`` / 9.80665 applied).  Only the rows listed are read: an index cut at some
-    time gives runs cut there.  Runs in the order of their first row."""
+    time gives runs cut there.  Each run carries its rows' ``speed_rpm`` and, where the index has the column,
+    ``load_n`` (its operating condition; one value per run).  Runs in the order of their first row."""
     from ..realdata.index import RecordIndex, read_index
 
     idx = index if isinstance(index, RecordIndex) else read_index(index)
@@ -209,8 +217,30 @@ def runs_from_index(index) -> list[Run]:
         acc = np.stack(snaps).astype(np.float32)
         channels = PRONOSTIA_CHANNELS if acc.shape[1] == 2 else tuple(f"ch{i}" for i in range(acc.shape[1]))
         t_s = np.array([float(r.extra["t_s"]) for r in rows])
-        out.append(_check(Run(run_id, t_s, acc, float(rows[0].fs_hz), channels, "g", "index"), f"{idx.name} run {run_id}"))
+        speed, load = (_one_value(idx.name, run_id, name, values) for name, values in (
+            ("speed_rpm", [r.speed_rpm for r in rows]), ("load_n", [r.extra.get("load_n") for r in rows])))
+        out.append(_check(Run(run_id, t_s, acc, float(rows[0].fs_hz), channels, "g", "index", speed_rpm=speed,
+                              load_n=load), f"{idx.name} run {run_id}"))
     return out
+
+
+def _one_value(where: str, run_id: str, column: str, values: list) -> float | None:
+    """The one value of ``column`` in a run's index rows (None: empty in every row); a ConfigError when they
+    differ, or when one is not a positive number."""
+    given = {v for v in values if v is not None and v != ""}
+    if not given:
+        return None
+    if len(given) > 1:
+        raise ConfigError(f"{where}: run {run_id} lists {len(given)} values of {column} "
+                          f"({', '.join(str(v) for v in sorted(given, key=str)[:3])}); a run has one condition")
+    value = given.pop()
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = float("nan")
+    if not (np.isfinite(x) and x > 0):
+        raise ConfigError(f"{where}: run {run_id}: {column} {value!r} is not a positive number")
+    return x
 
 
 def _index_snapshot(row, file: Path, cache: dict) -> np.ndarray:

@@ -365,32 +365,111 @@ def write_lives(path: str | Path, spec: LifeSpec, indices: Iterable[int] | None 
     return path
 
 
-def read_lives(path: str | Path, signals: bool = True) -> dict[str, Any]:
-    """``{"signal" (or None), "labels": {column: array}, "fs_hz", "interval_s", "spec": dict}`` of a file
-    of :func:`write_lives`."""
+def damaged(path: str | Path, what: str, exc: BaseException) -> ConfigError:
+    """The one line for a lives file whose ``what`` cannot be read (a damaged or cut-short file)."""
+    detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return ConfigError(f"{path}: a damaged or unreadable file of simulated lives: cannot read {what} ({detail}); "
+                       "simulate it again (faultgen life simulate; a corpus folder: the same command with --resume)")
+
+
+class NamedReads:
+    """An open h5py file, group, dataset or attribute set whose every read that fails (a damaged chunk, a
+    missing entry) is one :func:`damaged` ConfigError naming the file; the rest is the wrapped object's."""
+
+    def __init__(self, obj, path: str | Path, name: str = ""):
+        self._obj, self._path, self._name = obj, Path(path), name
+
+    def __getitem__(self, key):
+        import h5py
+
+        what = f"{self._name}/{key}".lstrip("/") if isinstance(key, str) else (self._name or "data")
+        try:
+            value = self._obj[key]
+        except (OSError, KeyError, ValueError) as exc:
+            raise damaged(self._path, what if isinstance(key, str) else f"{what}[{_index_text(key)}]", exc) from None
+        if isinstance(value, (h5py.Group, h5py.Dataset, h5py.AttributeManager)):
+            return NamedReads(value, self._path, what)
+        return value
+
+    @property
+    def attrs(self):
+        return NamedReads(self._obj.attrs, self._path, f"{self._name} attributes".strip())
+
+    def __getattr__(self, name):
+        return getattr(self._obj, name)
+
+    def __iter__(self):
+        return iter(self._obj)
+
+    def __len__(self):
+        return len(self._obj)
+
+    def __contains__(self, key):
+        return key in self._obj
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._obj.close()
+        return False
+
+
+def _index_text(key) -> str:
+    if isinstance(key, slice):
+        return f"{'' if key.start is None else key.start}:{'' if key.stop is None else key.stop}"
+    if key == ():
+        return ""
+    return str(key) if not isinstance(key, (list, np.ndarray)) else f"{len(key)} rows"
+
+
+def open_lives_h5(path: str | Path) -> NamedReads:
+    """``h5py.File(path, "r")`` whose failing reads name the file (:class:`NamedReads`); opening raises the
+    h5py OSError as before (its caller names the file)."""
     import h5py
 
+    return NamedReads(h5py.File(path, "r"), path)
+
+
+def read_lives(path: str | Path, signals: bool = True) -> dict[str, Any]:
+    """``{"signal" (or None), "labels": {column: array}, "fs_hz", "interval_s", "spec": dict}`` of a file
+    of :func:`write_lives`; a file that is not one, or is damaged, is one ConfigError naming it."""
     path = Path(path)
     try:
-        with h5py.File(path, "r") as f:
-            if f.attrs.get("file_type") != FILE_TYPE:
-                raise ConfigError(f"{path}: not a file of simulated lives (file_type {f.attrs.get('file_type')!r})")
-            return {"signal": f["signal"][()] if signals else None,
-                    "labels": {k: f["labels"][k][()] for k in f["labels"]},
-                    "fs_hz": float(f.attrs["fs_hz"]), "interval_s": float(f.attrs["interval_s"]),
-                    "spec": json.loads(f.attrs["spec"])}
+        f = open_lives_h5(path)
     except OSError as exc:
         raise ConfigError(f"{path}: not a readable HDF5 file ({exc})".splitlines()[0]) from None
+    with f:
+        if f.attrs.get("file_type") != FILE_TYPE:
+            raise ConfigError(f"{path}: not a file of simulated lives (file_type {f.attrs.get('file_type')!r})")
+        try:
+            spec = json.loads(f.attrs["spec"])
+            fs_hz, interval_s = float(f.attrs["fs_hz"]), float(f.attrs["interval_s"])
+        except (TypeError, ValueError) as exc:
+            raise damaged(path, "its attributes", exc) from None
+        labels = {k: f["labels"][k][()] for k in f["labels"]}
+        missing = [k for k in ("trajectory", "t_s") if k not in labels]
+        if missing:
+            raise damaged(path, f"labels/{missing[0]}", KeyError("no such column"))
+        signal = f["signal"][()] if signals else None
+        n = labels["trajectory"].shape[0]
+        if signal is not None and signal.shape[0] != n:
+            raise damaged(path, "signal", ValueError(f"{signal.shape[0]} snapshots for {n} label rows"))
+        return {"signal": signal, "labels": labels, "fs_hz": fs_hz, "interval_s": interval_s, "spec": spec}
 
 
 def runs_from_file(path: str | Path) -> list[Run]:
-    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects (of a corpus
-    folder: :func:`generator.life.corpus.read_runs`)."""
+    """The lives of a :func:`write_lives` file as :class:`~generator.life.runs.Run` objects, each with its
+    condition (``speed_rpm``, ``load_n``; of a corpus folder: :func:`generator.life.corpus.read_runs`)."""
     data = read_lives(path)
-    traj = data["labels"]["trajectory"]
+    labels = data["labels"]
+    traj = labels["trajectory"]
     out = []
     for i in np.unique(traj):
         sel = traj == i
-        out.append(Run(f"life{int(i):05d}", data["labels"]["t_s"][sel], data["signal"][sel], data["fs_hz"],
-                       ("horizontal", "vertical"), "g", "simulated"))
+        first = int(np.flatnonzero(sel)[0])
+        cond = {k: float(labels[col][first]) if col in labels else None
+                for k, col in (("speed_rpm", "speed_rpm"), ("load_n", "radial_load_n"))}
+        out.append(Run(f"life{int(i):05d}", labels["t_s"][sel], data["signal"][sel], data["fs_hz"],
+                       ("horizontal", "vertical"), "g", "simulated", **cond))
     return out

@@ -91,29 +91,34 @@ def npz_times(path: str | Path) -> tuple[np.ndarray, float]:
 RUN_LABEL = "unknown"
 """The ``label`` of a run-to-failure snapshot: its fault class is not known (the index's label column is required;
 a diagnosis reader refuses the class in one line)."""
-RUN_COLUMNS = ("run", "unit", "t_s", "snapshot")
+RUN_COLUMNS = ("run", "unit", "t_s", "snapshot", "load_n")
 """The columns of a run-to-failure index beside the standard ones: the run's id, the unit under test (the
-bearing; one run per bearing here, so its run id), the snapshot's time from the start of the run (s) and its
+bearing; one run per bearing here, so its run id), the snapshot's time from the start of the run (s), its
 number within the run (the challenge's file number - 1 for ``acc_NNNNN.csv``, the index along the first axis
-of an ``.npz`` run's ``acc``)."""
+of an ``.npz`` run's ``acc``) and the radial load (N; empty where neither the run's name nor ``load_n`` gives
+it).  With ``speed_rpm`` it is the run's operating condition, which a RUL model needs."""
 
 
 def index_runs(directory: str | Path, fs_hz: float | None = None, speed_rpm: float | None = None,
-               bearing: str | None = None, out: str | Path | None = None) -> RecordIndex:
+               bearing: str | None = None, out: str | Path | None = None,
+               load_n: float | None = None) -> RecordIndex:
     """The record index of the run-to-failure runs under ``directory``: one row per snapshot (its file, the
     array, the rate, the speed, ``scale`` 9.80665 for samples in g, ``group`` and :data:`RUN_COLUMNS`),
     rows in run order (by name), then time.  ``directory`` is a folder of runs (``.npz`` files in the layout
     of :func:`generator.life.runs.read_npz`, sub-folders of ``acc_NNNNN.csv`` files) or one folder of
     ``acc_NNNNN.csv`` files.  The rate of an ``.npz`` run is its own ``fs_hz`` (``fs_hz`` given and different
     is refused); ``acc_NNNNN.csv`` files state none: ``fs_hz`` or PRONOSTIA's 25.6 kHz.  The speed: a
-    PRONOSTIA run's from its name (``BearingC_N``, condition C), else ``speed_rpm``.  ``out``: also write the
-    index there (atomically, paths relative to its folder)."""
+    PRONOSTIA run's from its name (``BearingC_N``, condition C), else ``speed_rpm``; the load likewise, else
+    ``load_n`` (else the column is empty).  ``out``: also write the index there (atomically, paths relative to
+    its folder)."""
     directory = Path(directory)
     if not directory.is_dir():
         raise ConfigError(f"{directory}: no such folder")
     for name, value, check in (("--fs-hz", fs_hz, check_rate), ("--speed-rpm", speed_rpm, check_speed)):
         if value is not None:
             check(name, float(value), name="")
+    if load_n is not None and not (np.isfinite(float(load_n)) and float(load_n) > 0):
+        raise ConfigError(f"--load-n {load_n}: must be a radial load in N > 0")
     if bearing is not None:
         from ..bearing import PRESETS
         from .index import resolve_bearing
@@ -133,6 +138,10 @@ def index_runs(directory: str | Path, fs_hz: float | None = None, speed_rpm: flo
         if cond is not None and speed_rpm is not None and abs(cond[0] - speed_rpm) > SPEED_TOLERANCE * cond[0]:
             raise ConfigError(f"{path}: --speed-rpm {speed_rpm:g}, but {run_id} ran at {cond[0]:g} rpm "
                               "(PRONOSTIA's condition of its name)")
+        load = load_n if load_n is not None else (cond[1] if cond else None)
+        if cond is not None and load_n is not None and abs(cond[1] - load_n) > SPEED_TOLERANCE * cond[1]:
+            raise ConfigError(f"{path}: --load-n {load_n:g}, but {run_id} ran under {cond[1]:g} N "
+                              "(PRONOSTIA's condition of its name)")
         if path.is_file():
             t_s, own_fs = npz_times(path)
             if fs_hz is not None and abs(own_fs - fs_hz) > 1e-9 * own_fs:
@@ -149,7 +158,8 @@ def index_runs(directory: str | Path, fs_hz: float | None = None, speed_rpm: flo
             rel = Path(os.path.relpath(file, directory)).as_posix()
             rows.append(IndexRow(path=rel, label=RUN_LABEL, fs_hz=rate, speed_rpm=float(speed), variable=var,
                                  scale=G, group=run_id, bearing=bearing,
-                                 extra={"run": run_id, "unit": run_id, "t_s": t, "snapshot": k},
+                                 extra={"run": run_id, "unit": run_id, "t_s": t, "snapshot": k,
+                                        "load_n": None if load is None else float(load)},
                                  where=str(directory / rel)))
     index = RecordIndex(rows, directory.resolve(), name=str(directory))
     if out is not None:
