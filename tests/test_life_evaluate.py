@@ -363,7 +363,7 @@ def test_truth_and_output_refusals_write_nothing(rul_model, runs_dir, tmp_path, 
     assert main(["evaluate", "--model", m, "--runs", str(runs_dir), "--plot", str(tmp_path / "plain")]) == 2
     assert "a file without a suffix" in _one_error(capsys)
     assert main(["evaluate", "--model", m, "--runs", str(tmp_path / "nowhere")]) == 2
-    assert "not a folder of runs" in _one_error(capsys)
+    assert "no such file or folder" in _one_error(capsys)
 
 
 def test_plot_into_an_existing_folder_writes_one_figure_per_run(rul_model, runs_dir, tmp_path, capsys):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-HELP = ("summarise a shard or corpus (records per class and parameter value, rate, length, size, failures), or "
+HELP = ("summarise a shard or corpus (records per class and parameter value, rate, length, size, failures), a "
+        "corpus or file of simulated lives (lives, snapshots, interval, failure criterion, stages), or "
         "list a record file's arrays (.mat, .npz, .npy, .h5, .csv, .wav) with a guess of its signal and rate")
 MAX_VALUES = 12  # more distinct values than this are summarised as a range
 
@@ -104,6 +105,11 @@ def run(args: argparse.Namespace) -> int:
     from ..io.summary import summarize
 
     path = Path(args.path)
+    from ..life.corpus import lives_path
+
+    kind = lives_path(path)
+    if kind is not None:
+        return _inspect_lives(path, args)
     if path.is_file() and not _is_faultgen_file(path):
         return _describe(path, args)
     summary = summarize(path)
@@ -160,4 +166,99 @@ def _describe(path, args: argparse.Namespace) -> int:
                               "its arrays)")
     for line in format_description(describe_file(path)):
         print(line)
+    return 0
+
+
+def _range(values, fmt: str = "g") -> str:
+    lo, hi = min(values), max(values)
+    return format(lo, fmt) if lo == hi else f"{format(lo, fmt)} to {format(hi, fmt)}"
+
+
+def lives_report(summary) -> list[str]:
+    """The lines ``faultgen inspect`` prints of a lives corpus folder or file
+    (:func:`generator.life.corpus.summarize_lives`)."""
+    import numpy as np
+
+    s, doc = summary, summary.manifest
+    where = "corpus of simulated lives" if s.kind == "corpus" else "file of simulated lives"
+    state = "" if doc is None else (" (complete)" if doc.get("complete") else " (INCOMPLETE)")
+    shards = f" in {len(s.files)} shard{'s' * (len(s.files) != 1)}" if s.kind == "corpus" else ""
+    lines = [f"{s.path}: {where}: {s.lives} lives, {s.snapshots} snapshots{shards}{state}, {_size(s.bytes)} on disk"]
+    if doc is not None:
+        plan = doc.get("config", {}).get("plan", {})
+        spec = doc.get("config", {}).get("spec", {})
+        first, n = plan.get("first", 0), plan.get("lives")
+        lines.append(f"  name {doc.get('name')}, generator {doc.get('generator_version')}, config_sha256 "
+                     f"{str(doc.get('config_sha256'))[:16]}..., seed {spec.get('seed')}")
+        lines.append(f"  planned: lives {first} to {first + n - 1 if n else '?'} ({n}) in {doc.get('shards_planned')} "
+                     f"shards of {plan.get('lives_per_shard')} lives")
+        if not doc.get("complete"):
+            lines.append("  the simulation has not finished (rerun the same faultgen life simulate command with "
+                         "--resume)")
+    elif s.kind == "corpus":
+        lines.append("  no manifest.json: summarising every .h5 file in the folder")
+    if s.lives:
+        for fs in sorted(s.fs_hz):
+            for n in sorted(s.samples):
+                for ch in sorted(s.channels):
+                    lines.append(f"  signal: {len(ch)} channels ({', '.join(ch)}) x {n} samples at {fs:g} Hz "
+                                 f"({n / fs:g} s) in g, a snapshot every {_range(s.interval_s)} s")
+        if len(s.fs_hz) > 1 or len(s.samples) > 1 or len(s.interval_s) > 1:
+            lines.append("  WARNING: the files do not share one sample rate, length and interval")
+        lines.append(f"  lives: {_range(s.snapshots_per_life, 'd')} snapshots, life {_range(s.life_s, '.0f')} s "
+                     f"(median {float(np.median(s.life_s)):.0f} s)")
+        crit = "; ".join(f"a snapshot peak above {g:g} g or the spall at {mm:g} mm" for g, mm in sorted(s.failure))
+        ended = ", ".join(f"{k} {v}" for k, v in sorted(s.failed_by.items()))
+        lines.append(f"  failure criterion: {crit}; lives ended by: {ended}")
+        lines.append("  lives per condition (speed rpm, radial load N): "
+                     + ", ".join(f"{v:g} rpm {ld:g} N: {c}" for (v, ld), c in sorted(s.conditions.items())))
+        lines.append("  snapshots per stage: " + ", ".join(f"{k} {v}" for k, v in s.stages.items()))
+    if doc is not None:
+        failed = doc.get("failed", [])
+        lines.append(f"  failed lives: {len(failed) or 'none'}")
+        for fail in failed[:10]:
+            lines.append(f"    life {fail.get('record_index', fail.get('life'))}: {fail.get('reason')}")
+    for bad in s.unreadable:
+        lines.append(f"  unreadable: {bad}")
+    return lines
+
+
+def _inspect_lives(path, args: argparse.Namespace) -> int:
+    """``faultgen inspect`` of a lives corpus folder or file: its summary; ``--verify``: every shard against the
+    manifest (size, sha256, lives), a file without a manifest read to its last snapshot."""
+    from ..errors import ConfigError
+    from ..io.manifest import MANIFEST, verify
+    from ..life.corpus import summarize_lives
+    from ..life.trajectory import read_lives
+
+    if args.plot:
+        raise ConfigError(f"--plot: draws a records corpus's coverage; {path} holds simulated lives (faultgen life "
+                          "likeness --sim draws them)")
+    summary = summarize_lives(path)
+    for line in lives_report(summary):
+        print(line)
+    if not args.verify:
+        return 1 if summary.unreadable else 0
+    if path.is_dir() and summary.manifest is not None:
+        problems = verify(path)
+        ok = f"verify: OK ({len(summary.files)} shards, {summary.lives} lives match {MANIFEST})"
+    elif path.is_file() and (path.parent / MANIFEST).is_file():
+        problems = [p for p in verify(path.parent) if p.split()[1] == path.name]
+        ok = f"verify: OK ({path.name} matches {path.parent / MANIFEST})"
+    else:
+        problems = []
+        for f in summary.files:  # no manifest: no checksum; read every snapshot instead
+            try:
+                read_lives(f)
+            except ConfigError as exc:
+                problems.append(f"unreadable: {f.name} ({str(exc).split(': ', 1)[-1]})")
+        where = path.name if path.is_file() else f"{len(summary.files)} files"
+        ok = f"verify: OK ({where} read to the last snapshot; no {MANIFEST} to check checksums against)"
+    for problem in problems:
+        print(f"verify: {problem}")
+    if problems or summary.unreadable:
+        n = len(problems) + (0 if problems else len(summary.unreadable))
+        print(f"verify: FAILED ({n} problem{'s' * (n > 1)})")
+        return 1
+    print(ok)
     return 0

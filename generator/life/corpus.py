@@ -292,7 +292,7 @@ def open_lives(path: str | Path, verify: bool = True):
             if not lives_doc or "rerun the sweep" not in text:
                 raise
             raise ConfigError(f"{text.split(';')[0]}; rerun the same faultgen life simulate command with --resume "
-                              f"to simulate it again (faultgen inspect {folder} --verify checks every shard)") from None
+                              "to simulate it again") from None
 
 
 def read_runs(path: str | Path) -> list:
@@ -317,5 +317,123 @@ def data_files(paths: Sequence[str | Path]) -> list[Path]:
     return out
 
 
+# ---------------------------------------------------------------------------------------------------
+# describing (faultgen inspect)
+# ---------------------------------------------------------------------------------------------------
+
+def lives_path(path: str | Path) -> str | None:
+    """``"corpus"`` for a folder of simulated lives (a manifest of kind ``lives``, or no manifest and lives
+    files), ``"file"`` for a lives file, else None (a records corpus, a record file, or nothing readable)."""
+    from .trajectory import FILE_TYPE
+
+    path = Path(path)
+
+    def is_lives_file(p: Path) -> bool:
+        import h5py
+
+        try:
+            with h5py.File(p, "r") as f:
+                tag = f.attrs.get("file_type")
+        except (OSError, RuntimeError):
+            return False
+        return (tag.decode() if isinstance(tag, bytes) else tag) == FILE_TYPE
+
+    if path.is_dir():
+        try:
+            doc = manifest.read_manifest(path)
+        except ConfigError:
+            return None
+        if doc is not None:
+            return "corpus" if isinstance(doc.get("config"), dict) and doc["config"].get("kind") == KIND else None
+        files = sorted(path.glob("*.h5"))
+        return "corpus" if files and is_lives_file(files[0]) else None
+    if path.is_file() and path.suffix.lower() in (".h5", ".hdf5"):
+        return "file" if is_lives_file(path) else None
+    return None
+
+
+@dataclass
+class LivesSummary:
+    """What ``faultgen inspect`` prints of a lives corpus folder or file (labels and attributes only)."""
+
+    path: Path
+    kind: str  # "corpus" or "file"
+    manifest: dict | None = None
+    files: list[Path] | None = None
+    bytes: int = 0
+    lives: int = 0
+    snapshots: int = 0
+    snapshots_per_life: list[int] | None = None
+    life_s: list[float] | None = None
+    fs_hz: set | None = None
+    interval_s: set | None = None
+    samples: set | None = None
+    channels: set | None = None
+    failure: set | None = None
+    failed_by: dict | None = None
+    conditions: dict | None = None
+    stages: dict | None = None
+    unreadable: list[str] | None = None
+
+
+def summarize_lives(path: str | Path) -> LivesSummary:
+    """Count the lives, snapshots, stages, conditions and failure causes of a lives corpus folder (its
+    manifest's shards, else its ``*.h5`` files) or file; a shard that cannot be read is listed in
+    ``unreadable`` with its reason (its signal is not read: ``--verify`` checks the bytes)."""
+    import json
+
+    import h5py
+    import numpy as np
+
+    from .trajectory import FILE_TYPE, STAGES
+
+    path = Path(path)
+    kind = "corpus" if path.is_dir() else "file"
+    doc = manifest.read_manifest(path) if kind == "corpus" else None
+    if kind == "file":
+        files = [path]
+    elif doc is not None:
+        files = [path / e["file"] for e in doc["shards"]]
+    else:
+        files = sorted(path.glob("*.h5"))
+    s = LivesSummary(path, kind, doc, files, snapshots_per_life=[], life_s=[], fs_hz=set(), interval_s=set(),
+                     samples=set(), channels=set(), failure=set(), failed_by={}, conditions={},
+                     stages={name: 0 for name in STAGES}, unreadable=[])
+    for f in files:
+        try:
+            s.bytes += f.stat().st_size
+            with h5py.File(f, "r") as h:
+                if h.attrs.get("file_type") != FILE_TYPE:
+                    raise ValueError(f"not a file of simulated lives (file_type {h.attrs.get('file_type')!r})")
+                lab = {k: h["labels"][k][()] for k in ("trajectory", "life_s", "stage", "speed_rpm", "radial_load_n")}
+                deg = json.loads(h.attrs["spec"]).get("degradation", {})
+                shape = h["signal"].shape
+                s.fs_hz.add(float(h.attrs["fs_hz"]))
+                s.interval_s.add(float(h.attrs["interval_s"]))
+                s.channels.add(tuple(json.loads(h.attrs.get("channels", "[]"))))
+                ended = json.loads(h.attrs.get("failed_by", "{}"))
+        except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
+            s.unreadable.append(f"{f.name} ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})")
+            continue
+        s.samples.add(int(shape[2]))
+        s.failure.add((deg.get("failure_peak_g"), deg.get("failure_spall_mm")))
+        traj = lab["trajectory"]
+        starts = np.flatnonzero(np.r_[True, traj[1:] != traj[:-1]])
+        ends = np.r_[starts[1:], traj.size]
+        for a, b in zip(starts, ends):
+            s.lives += 1
+            s.snapshots_per_life.append(int(b - a))
+            s.life_s.append(float(lab["life_s"][a]))
+            cond = (float(lab["speed_rpm"][a]), float(lab["radial_load_n"][a]))
+            s.conditions[cond] = s.conditions.get(cond, 0) + 1
+            how = ended.get(str(int(traj[a])), "?")
+            s.failed_by[how] = s.failed_by.get(how, 0) + 1
+        s.snapshots += int(traj.size)
+        for k, name in enumerate(STAGES):
+            s.stages[name] += int(np.count_nonzero(lab["stage"] == k))
+    return s
+
+
 __all__ = ["KIND", "CorpusResult", "LifeShardTask", "corpus_config", "corpus_files", "data_files", "is_corpus",
-           "open_lives", "read_runs", "shard_ranges", "simulate_corpus"]
+           "lives_path", "open_lives", "read_runs", "shard_ranges", "simulate_corpus", "summarize_lives",
+           "LivesSummary"]

@@ -386,7 +386,8 @@ class NamedReads:
         try:
             value = self._obj[key]
         except (OSError, KeyError, ValueError) as exc:
-            raise damaged(self._path, what if isinstance(key, str) else f"{what}[{_index_text(key)}]", exc) from None
+            raise damaged(self._path, what if isinstance(key, str) or key == () else f"{what}[{_index_text(key)}]",
+                          exc) from None
         if isinstance(value, (h5py.Group, h5py.Dataset, h5py.AttributeManager)):
             return NamedReads(value, self._path, what)
         return value
