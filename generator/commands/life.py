@@ -153,6 +153,11 @@ def _likeness(args: argparse.Namespace) -> int:
     return 0
 
 
+RUL_REFUSAL = ("an option of the fault classifier; --task rul takes --data, --out, --seed, --threads, --quiet and "
+               "--set KEY=VALUE (generator.life.model.RulOptions)")
+"""The one wording of every option ``faultgen train --task rul`` refuses (after the option's name)."""
+
+
 def train_rul(args: argparse.Namespace) -> int:
     """``faultgen train --task rul --data LIVES.h5 [--data ...] --out M.pt [--seed S] [--set KEY=VALUE]
     [--threads T]``: the RUL model of generator.life.model on simulated lives (``--set`` takes the fields
@@ -164,15 +169,16 @@ def train_rul(args: argparse.Namespace) -> int:
     from ..errors import ConfigError
     from ..life import model
 
-    for flag, value in (("--finetune", args.finetune), ("--index", args.index), ("--shots", args.shots),
-                        ("--recipe", args.recipe), ("--config", args.config)):
-        if value is not None:
-            raise ConfigError(f"{flag}: an option of the fault classifier; --task rul takes --data, --out, --seed, "
-                              "--threads and --set KEY=VALUE (generator.life.model.RulOptions)")
-    for name, value in sorted(vars(args).items()):
-        if name.startswith("opt_") and name != "opt_seed" and value is not None:
-            raise ConfigError(f"--{name[4:].replace('_', '-')}: an option of the fault classifier; --task rul "
-                              "takes --seed and --set KEY=VALUE (generator.life.model.RulOptions)")
+    refused = [(flag, value is not None) for flag, value in (
+        ("--finetune", args.finetune), ("--index", args.index), ("--shots", args.shots), ("--recipe", args.recipe),
+        ("--config", args.config))]
+    refused += [(flag, bool(getattr(args, dest, False))) for flag, dest in (
+        ("--no-verify", "no_verify"), ("--allow-incomplete", "allow_incomplete"), ("--drop-duplicates", "drop_duplicates"))]
+    refused += [(f"--{name[4:].replace('_', '-')}", value is not None) for name, value in sorted(vars(args).items())
+                if name.startswith("opt_") and name != "opt_seed"]
+    for flag, given in refused:
+        if given:
+            raise ConfigError(f"{flag}: {RUL_REFUSAL}")
     if not args.data:
         raise ConfigError("--data LIVES.h5 is required (a file of `faultgen life simulate`; repeatable)")
     if args.threads is not None:
