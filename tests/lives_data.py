@@ -17,3 +17,18 @@ def fast_spec():
     from generator.life import trajectory as tj
 
     return tj.load_spec(CONFIG, FAST)
+
+
+def damage_chunk(path, chunk: int = 1, n: int = 16) -> None:
+    """Flip ``n`` bytes inside chunk ``chunk`` of a lives file's ``signal`` (its size unchanged): the file opens
+    and its labels read, but that snapshot's decompression fails."""
+    import h5py
+
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        info = f["signal"].id.get_chunk_info(chunk)
+    raw = bytearray(path.read_bytes())
+    start = info.byte_offset + info.size // 3
+    for i in range(start, start + n):
+        raw[i] ^= 0xFF
+    path.write_bytes(bytes(raw))

@@ -387,3 +387,118 @@ def test_the_python_face_scores_a_rul_model_as_the_command(rul_model, classifier
         generator.evaluate(classifier, runs=runs_dir)
     with pytest.raises(ConfigError, match="index= and cwru="):
         generator.evaluate(rul_model, runs=runs_dir, cwru=runs_dir)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# runs of any condition: --speed-rpm / --load-n, a run-to-failure index, simulated lives
+
+
+@pytest.fixture(scope="module")
+def pump_dir(tmp_path_factory) -> Path:
+    """One complete run whose name gives no condition."""
+    d = tmp_path_factory.mktemp("pump")
+    np.savez(d / "pumpA.npz", acc=_acc(np.random.default_rng(3), 60, 4.0), t_s=np.arange(60) * 10.0, fs_hz=25600.0)
+    return d
+
+
+def test_a_run_of_another_name_is_scored_under_the_condition_given(rul_model, pump_dir, tmp_path, capsys):
+    import generator
+    from generator.realdata.runfolders import index_runs
+
+    m = str(rul_model)
+    assert main(["evaluate", "--model", m, "--runs", str(pump_dir)]) == 2
+    err = _one_error(capsys)
+    assert "run pumpA of" in err and "needs the run's speed and load" in err and "--speed-rpm" in err
+    assert main(["evaluate", "--model", m, "--runs", str(pump_dir), "--speed-rpm", "1650"]) == 2
+    assert "needs the run's load" in _one_error(capsys)
+    out_json = tmp_path / "opt.json"
+    assert main(["evaluate", "--model", m, "--runs", str(pump_dir), "--speed-rpm", "1650", "--load-n", "4200",
+                 "--json", str(out_json)]) == 0
+    capsys.readouterr()
+    by_option = json.loads(out_json.read_text())
+    assert by_option["runs_source"] == "runs"
+    assert (by_option["per_run"][0]["speed_rpm"], by_option["per_run"][0]["load_n"]) == (1650.0, 4200.0)
+    # another condition, another L10 input: other predictions
+    other = generator.evaluate(rul_model, runs=pump_dir, speed_rpm=1500.0, load_n=5000.0)
+    assert other["series"]["pumpA"]["predicted_rul_s"] != by_option["series"]["pumpA"]["predicted_rul_s"]
+    # the same condition from an index (faultgen index DIR --runs --speed-rpm --load-n), and from the Python face
+    index_runs(pump_dir, speed_rpm=1650.0, load_n=4200.0, out=tmp_path / "idx.csv")
+    assert main(["evaluate", "--model", m, "--runs", str(tmp_path / "idx.csv"), "--json", str(tmp_path / "i.json")]) == 0
+    capsys.readouterr()
+    by_index = json.loads((tmp_path / "i.json").read_text())
+    assert by_index["runs_source"] == "index"
+    assert by_index["series"] == by_option["series"] and by_index["phm2012_score"] == by_option["phm2012_score"]
+    py = generator.evaluate(rul_model, runs=pump_dir, speed_rpm=1650.0, load_n=4200.0)
+    assert py["series"] == by_option["series"]
+    # an index with the speed only: the load from the option
+    index_runs(pump_dir, speed_rpm=1650.0, out=tmp_path / "speed_only.csv")
+    assert main(["evaluate", "--model", m, "--runs", str(tmp_path / "speed_only.csv")]) == 2
+    assert "needs the run's load" in _one_error(capsys)
+    res = generator.evaluate(rul_model, runs=tmp_path / "speed_only.csv", load_n=4200.0)
+    assert res["series"] == by_option["series"]
+
+
+def test_a_condition_far_from_the_run_s_own_is_refused(rul_model, runs_dir, capsys):
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), "--speed-rpm", "1000",
+                 "--load-n", "4000"]) == 2
+    err = _one_error(capsys)
+    assert "--speed-rpm 1000: run Bearing1_1" in err and "1800 rpm" in err
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), "--load-n", "-3"]) == 2
+    assert "--load-n -3: must be a number > 0" in _one_error(capsys)
+    classifier_opts = ["--stride", "10"]
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir), *classifier_opts]) == 2
+    assert "--speed-rpm, --load-n" in _one_error(capsys)
+
+
+def test_runs_too_sparse_for_the_cuts_are_warned_per_run(rul_model, runs_dir, tmp_path, capsys):
+    d = tmp_path / "sparse"
+    d.mkdir()
+    rng = np.random.default_rng(4)
+    np.savez(d / "Bearing1_1.npz", acc=_acc(rng, 4, 4.0), t_s=np.array([0.0, 10.0, 20.0, 28020.0]), fs_hz=25600.0)
+    np.savez(d / "Bearing2_1.npz", acc=_acc(rng, 50, 4.0), t_s=np.arange(50) * 10.0, fs_hz=25600.0)
+    out_json = tmp_path / "s.json"
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(d), "--json", str(out_json)]) == 0
+    err = capsys.readouterr().err
+    warned = [line for line in err.splitlines() if line.startswith("faultgen: warning: ")]
+    assert len(warned) == 1, err
+    assert ("run Bearing1_1: 4 snapshots, unevenly spaced (intervals 10 to 28000 s, median 10 s); its 9 cuts fall "
+            "on 1 distinct snapshot(s) (snapshot 2 takes 9 of them)") in warned[0]
+    res = json.loads(out_json.read_text())
+    assert res["warnings"] == [warned[0].removeprefix("faultgen: warning: ")]
+    note = {p["run"]: p["sampling"] for p in res["per_run"]}
+    assert note["Bearing1_1"]["even"] is False and note["Bearing1_1"]["distinct_cut_snapshots"] == 1
+    assert note["Bearing2_1"]["even"] is True and note["Bearing2_1"]["distinct_cut_snapshots"] == 9
+    assert note["Bearing2_1"]["warning"] is None
+    # evenly spaced but too few snapshots for nine cuts
+    run = Run("short", np.arange(5) * 10.0, _acc(rng, 5, 1.0), 25600.0, ("horizontal", "vertical"))
+    n = evaluate.sampling_note(run, baselines.CUT_FRACTIONS)
+    assert n["even"] and n["distinct_cut_snapshots"] < 9 and "cuts fall on" in n["warning"]
+    assert evaluate.sampling_note(run, None)["warning"] is None  # a cut run (truth file): spacing only
+    # the evenly spaced runs of the fixture: no warning
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(runs_dir)]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_simulated_lives_are_scored_as_runs_with_their_condition(rul_model, tmp_path, capsys):
+    import shutil
+
+    lives_file = rul_model.parent / "lives.h5"
+    out_json = tmp_path / "l.json"
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(lives_file), "--json", str(out_json)]) == 0
+    capsys.readouterr()
+    res = json.loads(out_json.read_text())
+    labels = tj.read_lives(lives_file, signals=False)["labels"]
+    assert res["runs_source"] == "lives" and res["runs"] == 4
+    assert [p["run"] for p in res["per_run"]] == [f"life{i:05d}" for i in range(4)]
+    assert {(p["speed_rpm"], p["load_n"]) for p in res["per_run"]} == {(1650.0, 4200.0)}
+    for i, p in enumerate(res["per_run"]):
+        sel = labels["trajectory"] == i
+        assert res["series"][p["run"]]["true_rul_s"] == labels["rul_s"][sel].tolist()  # the lives' own labels
+    folder = tmp_path / "lives"
+    folder.mkdir()
+    shutil.copy(lives_file, folder / "a.h5")  # a folder of lives files (no manifest)
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(folder), "--json", str(tmp_path / "f.json")]) == 0
+    capsys.readouterr()
+    assert json.loads((tmp_path / "f.json").read_text())["series"] == res["series"]
+    assert main(["evaluate", "--model", str(rul_model), "--runs", str(folder), "--json", str(folder / "a.h5")]) == 2
+    assert "which this command reads" in _one_error(capsys)

@@ -358,7 +358,8 @@ def with_condition(runs: Sequence[Run], speed_rpm: float | None = None, load_n: 
 
     for flag, value in (("--speed-rpm", speed_rpm), ("--load-n", load_n)):
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{flag} {value}: must be a number > 0 ({'rpm' if 'speed' in flag else 'N'})")
+            shown = format(value, "g") if isinstance(value, (int, float)) else repr(value)
+            raise ConfigError(f"{flag} {shown}: must be a number > 0 ({'rpm' if 'speed' in flag else 'N'})")
     out = []
     for run in runs:
         own = run.condition
