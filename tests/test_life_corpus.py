@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from lives_data import CONFIG, FAST, ROOT, SETS, fast_spec
+from lives_data import CONFIG, FAST, ROOT, SETS, damage_chunk, fast_spec
 
 from generator.errors import ConfigError, DiskFullError
 from generator.io.atomic import temp_files
@@ -247,3 +247,107 @@ def test_inspect_verify_checks_a_lives_corpus(reference, tmp_path):
     shard.write_bytes(bytes(data))
     res = _cli("inspect", str(bad), "--verify")
     assert res.returncode != 0 and shard.name in res.stdout + res.stderr
+
+
+def test_inspect_describes_a_lives_corpus_and_a_lives_file(reference, spec, capsys):
+    from generator.cli import main
+
+    labels = [tj.read_lives(f, signals=False)["labels"] for f in corpus.corpus_files(reference)]
+    snapshots = sum(lab["trajectory"].size for lab in labels)
+    stages = [sum(int(np.count_nonzero(lab["stage"] == k)) for lab in labels) for k in range(4)]
+    for args in ([str(reference)], [str(reference), "--verify"]):
+        assert main(["inspect", *args]) == 0
+        out = capsys.readouterr().out
+        assert out.startswith(f"{reference}: corpus of simulated lives: {LIVES} lives, {snapshots} snapshots in 3 "
+                              "shards (complete)")
+        assert f"x 128 samples at 12800 Hz (0.01 s) in g, a snapshot every {spec.interval_s:g} s" in out
+        assert "failure criterion: a snapshot peak above 20 g or the spall at 3.3 mm" in out
+        assert "snapshots per stage: " + ", ".join(f"{n} {c}" for n, c in zip(tj.STAGES, stages)) in out
+        assert "unreadable" not in out and "records per class" not in out
+    assert "verify: OK (3 shards, 5 lives match manifest.json)" in out
+    shard = reference / "shard-00001.h5"
+    assert main(["inspect", str(shard)]) == 0
+    out = capsys.readouterr().out
+    n1 = labels[1]["trajectory"].size
+    assert out.startswith(f"{shard}: file of simulated lives: 2 lives, {n1} snapshots") and "guess" not in out
+    assert main(["inspect", str(shard), "--verify"]) == 0
+    assert "verify: OK (shard-00001.h5 matches" in capsys.readouterr().out
+    assert main(["inspect", str(reference), "--plot", "x.png"]) == 2
+    assert "--plot: draws a records corpus's coverage" in capsys.readouterr().err
+
+
+def test_inspect_of_a_damaged_lives_file_fails_with_and_without_a_manifest(reference, tmp_path, capsys):
+    from generator.cli import main
+
+    bad = tmp_path / "bad"
+    shutil.copytree(reference, bad)
+    damage_chunk(bad / "shard-00001.h5")
+    assert main(["inspect", str(bad), "--verify"]) == 1
+    out = capsys.readouterr().out
+    assert "verify: corrupted: shard-00001.h5 (sha256 differs from the manifest)" in out
+    single = tmp_path / "single.h5"
+    shutil.copy(bad / "shard-00001.h5", single)  # copied out: no manifest, read to the last snapshot
+    assert main(["inspect", str(single), "--verify"]) == 1
+    out = capsys.readouterr().out
+    assert "verify: unreadable: single.h5 (a damaged or unreadable file of simulated lives: cannot read signal" in out
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "manifest.json").write_text((reference / "manifest.json").read_text())
+    (tmp_path / "junk" / "shard-00000.h5").write_bytes(b"not hdf5")
+    assert main(["inspect", str(tmp_path / "junk")]) == 1
+    assert "unreadable: shard-00000.h5" in capsys.readouterr().out
+
+
+def test_a_damaged_shard_given_directly_or_copied_out_is_one_line_naming_it(reference, tmp_path):
+    from generator.life import model
+
+    bad = tmp_path / "bad"
+    shutil.copytree(reference, bad)
+    damage_chunk(bad / "shard-00001.h5")
+    shard = bad / "shard-00001.h5"
+    train = _cli("train", "--task", "rul", "--data", str(shard), "--out", str(tmp_path / "m.pt"), "--set",
+                 "steps=2", "--quiet")
+    assert train.returncode == 2 and len(train.stderr.strip().splitlines()) == 1, train.stderr
+    assert f"{shard}: its bytes differ from the sha256 {bad / 'manifest.json'} lists" in train.stderr
+    single = tmp_path / "single.h5"
+    shutil.copy(shard, single)
+    with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file of simulated lives: cannot "
+                                          r"read signal\[\d+:\d+\] \(.*filter returned failure"):
+        model.training_inputs([single], model.RulOptions(samples_per_life=4))
+    for read in (tj.read_lives, tj.runs_from_file, corpus.read_runs):
+        with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file of simulated lives"):
+            read(single)
+    train = _cli("train", "--task", "rul", "--data", str(single), "--out", str(tmp_path / "m.pt"), "--quiet")
+    assert train.returncode == 2 and train.stderr.startswith(f"faultgen: error: {single}: a damaged")
+    assert len(train.stderr.strip().splitlines()) == 1 and not (tmp_path / "m.pt").exists()
+
+
+def test_a_lives_corpus_folder_is_scored_by_evaluate(reference, tmp_path, capsys):
+    from generator.cli import main
+    from generator.life import model
+
+    model.train([reference], tmp_path / "m.pt", model.RulOptions(steps=5, samples_per_life=8, window=3,
+                                                                 baseline_snapshots=3))
+    assert main(["evaluate", "--model", str(tmp_path / "m.pt"), "--runs", str(reference),
+                 "--json", str(tmp_path / "r.json")]) == 0
+    capsys.readouterr()
+    res = json.loads((tmp_path / "r.json").read_text())
+    runs = corpus.read_runs(reference)
+    assert res["runs_source"] == "lives" and [p["run"] for p in res["per_run"]] == [r.run_id for r in runs]
+    assert [(p["speed_rpm"], p["load_n"]) for p in res["per_run"]] == [r.condition for r in runs]
+    assert all(r.condition in [tuple(c) for c in json.loads(spec_json(reference))["conditions"]] for r in runs)
+
+
+def spec_json(folder: Path) -> str:
+    return json.dumps(json.loads((folder / "manifest.json").read_text())["config"]["spec"])
+
+
+def test_train_task_rul_refuses_every_classifier_option_in_one_wording(capsys):
+    from generator.cli import main
+    from generator.commands.life import RUL_REFUSAL
+
+    assert "--data, --out, --seed, --threads, --quiet and --set KEY=VALUE" in RUL_REFUSAL
+    for args in (["--epochs", "3"], ["--recipe", "plain"], ["--config", "t.toml"], ["--window", "64"],
+                 ["--index", "i.csv"], ["--no-verify"], ["--lr", "0.1"]):
+        assert main(["train", "--task", "rul", "--data", "x.h5", "--out", "m.pt", *args]) == 2
+        err = capsys.readouterr().err
+        assert err == f"faultgen: error: {args[0]}: {RUL_REFUSAL}\n"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from lives_data import ROOT, fast_spec
+from lives_data import ROOT, damage_chunk, fast_spec
 from torch.utils.data import DataLoader
 
 from generator.errors import ConfigError
@@ -133,3 +133,18 @@ def test_real_runs_from_a_folder_and_from_an_index(tmp_path):
     index_runs(RAW, out=tmp_path / "index.csv")
     by_index = LifeWindows(tmp_path / "index.csv", window=1280)
     assert len(by_index) == 8 and torch.equal(by_index[7]["x"], torch.from_numpy(run.acc[3, :, 1280:]))
+
+
+def test_a_damaged_snapshot_of_a_lives_file_is_one_line_naming_it(lives, tmp_path):
+    folder, _ = lives
+    single = tmp_path / "single.h5"
+    shutil.copy(folder / "shard-00000.h5", single)  # copied out of its corpus: no manifest to check it against
+    damage_chunk(single, chunk=3)
+    ds = LifeWindows(single)  # labels only: the damage is not seen yet
+    assert ds[2]["x"].shape[0] == 2
+    with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file of simulated lives: cannot read "
+                                          r"signal rows 3\.\.3 \(.*filter returned failure"):
+        ds[3]
+    seq = LifeSequences(single, length=4)
+    with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file"):
+        [seq[i] for i in range(len(seq))]

@@ -111,3 +111,42 @@ def test_refusals_are_one_line(tmp_path):
     with pytest.raises(ConfigError, match="no 'run' column"):
         (tmp_path / "plain.csv").write_text("path,label,fs_hz,speed_rpm\nx.npz,normal,1000,60\n")
         runs.runs_from_index(tmp_path / "plain.csv")
+
+
+def test_the_index_carries_each_run_s_speed_and_load_into_its_runs(tmp_path):
+    _npz(tmp_path / "pumpA.npz", 6)
+    _npz(tmp_path / "Bearing2_1.npz", 4, seed=1)
+    idx = index_runs(tmp_path, fs_hz=2000.0, speed_rpm=1650.0, load_n=4200.0, out=tmp_path / "i.csv")
+    assert "load_n" in RUN_COLUMNS and {r.extra["load_n"] for r in idx.rows} == {4200.0}
+    with open(tmp_path / "i.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert {(r["run"], r["speed_rpm"], r["load_n"]) for r in rows} == {("pumpA", "1650.0", "4200.0"),
+                                                                         ("Bearing2_1", "1650.0", "4200.0")}
+    got = {r.run_id: r for r in runs.runs_from_index(tmp_path / "i.csv")}
+    assert (got["pumpA"].speed_rpm, got["pumpA"].load_n, got["pumpA"].condition) == (1650.0, 4200.0, (1650.0, 4200.0))
+    # no --load-n: a PRONOSTIA name still gives its load, another run's column is empty
+    index_runs(tmp_path, fs_hz=2000.0, speed_rpm=1650.0, out=tmp_path / "j.csv")
+    got = {r.run_id: r for r in runs.runs_from_index(tmp_path / "j.csv")}
+    assert got["pumpA"].speed_rpm == 1650.0 and got["pumpA"].load_n is None and got["pumpA"].condition is None
+    assert got["Bearing2_1"].condition == (1650.0, 4200.0)
+    # the CLI option
+    res = _cli("index", str(tmp_path), "--runs", "--fs-hz", "2000", "--speed-rpm", "1650", "--load-n", "4200",
+               "--out", str(tmp_path / "k.csv"))
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "k.csv").read_bytes() == (tmp_path / "i.csv").read_bytes()
+
+
+def test_load_refusals_are_one_line(tmp_path):
+    _npz(tmp_path / "Bearing1_1.npz", 3)
+    with pytest.raises(ConfigError, match=r"Bearing1_1\.npz: --load-n 3000, but Bearing1_1 ran under 4000 N"):
+        index_runs(tmp_path, fs_hz=2000.0, load_n=3000.0)
+    with pytest.raises(ConfigError, match=r"--load-n -1: must be a radial load in N > 0"):
+        index_runs(tmp_path, fs_hz=2000.0, load_n=-1)
+    (tmp_path / "idx.csv").write_text(
+        "path,label,fs_hz,speed_rpm,run,t_s,snapshot,load_n\n"
+        "Bearing1_1.npz,unknown,2000,1800,r,0,0,4000\nBearing1_1.npz,unknown,2000,1800,r,10,1,5000\n")
+    with pytest.raises(ConfigError, match=r"run r lists 2 values of load_n"):
+        runs.runs_from_index(tmp_path / "idx.csv")
+    res = _cli("index", str(tmp_path), "--pattern", "{label}_{x}.npz", "--load-n", "4000")
+    assert res.returncode == 2
+    assert res.stderr.strip() == "faultgen: error: --load-n: an option of --runs (the load of run-to-failure runs)"
