@@ -502,3 +502,16 @@ def test_simulated_lives_are_scored_as_runs_with_their_condition(rul_model, tmp_
     assert json.loads((tmp_path / "f.json").read_text())["series"] == res["series"]
     assert main(["evaluate", "--model", str(rul_model), "--runs", str(folder), "--json", str(folder / "a.h5")]) == 2
     assert "which this command reads" in _one_error(capsys)
+
+
+def test_the_raw_sample_is_warned_as_too_sparse_for_the_cuts(rul_model, capsys):
+    import os
+
+    raw = Path(os.environ.get(ENV_DIR, ROOT.parent / "shared" / "pronostia")) / "raw_sample"
+    if not raw.is_dir():
+        pytest.skip(f"no PRONOSTIA raw sample at {raw} (set ${ENV_DIR})")
+    res = evaluate.evaluate_model(evaluate.load_inputs(rul_model, raw), warn=lambda line: None)
+    (note,) = [p["sampling"] for p in res["per_run"]]
+    assert res["runs"] == 1 and note["even"] is False and note["distinct_cut_snapshots"] == 1
+    assert res["warnings"] == [note["warning"]] and "4 snapshots" in note["warning"]
+    assert res["best_constant_phm2012_score"] == pytest.approx(1.0)  # why the warning: every cut is one snapshot
