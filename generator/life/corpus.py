@@ -267,13 +267,17 @@ def corpus_files(path: str | Path, verify: bool = True):
 
 
 def open_lives(path: str | Path, verify: bool = True):
-    """The :class:`generator.io.snapshot.CorpusSnapshot` of a lives corpus folder (see :func:`corpus_files`)."""
+    """The :class:`generator.io.snapshot.CorpusSnapshot` of a lives corpus folder (see :func:`corpus_files`), or
+    of one lives file: a shard beside the manifest that lists it is checked against it (its size and, with
+    ``verify``, its sha256), as :func:`generator.io.snapshot.open_corpus` checks a records shard."""
     from ..io.snapshot import open_corpus
 
     path = Path(path)
-    doc = manifest.read_manifest(path) if path.is_dir() else None
-    if doc is not None:
-        if not isinstance(doc.get("config"), dict) or doc["config"].get("kind") != KIND:
+    folder = path if path.is_dir() else path.parent
+    doc = manifest.read_manifest(folder) if path.is_dir() or (folder / manifest.MANIFEST).is_file() else None
+    lives_doc = doc is not None and isinstance(doc.get("config"), dict) and doc["config"].get("kind") == KIND
+    if doc is not None and path.is_dir():
+        if not lives_doc:
             raise ConfigError(f"{path / manifest.MANIFEST}: not a corpus of simulated lives (`faultgen life "
                               "simulate CONFIG --out DIR` writes them; `faultgen sweep` a corpus of records)")
         note = manifest.incomplete_note(doc)
@@ -285,7 +289,7 @@ def open_lives(path: str | Path, verify: bool = True):
             return open_corpus(path, verify=verify, allow_incomplete=True)
         except ConfigError as exc:  # a damaged shard: the advice for a corpus of lives, not of records
             text = str(exc)
-            if doc is None or "rerun the sweep" not in text:
+            if not lives_doc or "rerun the sweep" not in text:
                 raise
             raise ConfigError(f"{text.split(';')[0]}; rerun the same faultgen life simulate command with --resume "
                               "to simulate it again") from None
@@ -300,13 +304,136 @@ def read_runs(path: str | Path) -> list:
 
 
 def data_files(paths: Sequence[str | Path]) -> list[Path]:
-    """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`);
-    files (and paths that do not exist, for the caller to refuse) as they are."""
+    """``paths`` with each lives corpus folder replaced by its checked shard files (:func:`corpus_files`), and
+    each file beside a manifest checked against it (:func:`open_lives`); other files (and paths that do not
+    exist, for the caller to refuse) as they are."""
     out: list[Path] = []
     for p in [paths] if isinstance(paths, (str, Path)) else paths:
-        out.extend(corpus_files(p) if is_corpus(p) else [Path(p)])
+        p = Path(p)
+        if is_corpus(p) or (p.is_file() and (p.parent / manifest.MANIFEST).is_file()):
+            out.extend(corpus_files(p))  # a shard given on its own: checked against its folder's manifest
+        else:
+            out.append(p)
     return out
 
 
+# ---------------------------------------------------------------------------------------------------
+# describing (faultgen inspect)
+# ---------------------------------------------------------------------------------------------------
+
+def lives_path(path: str | Path) -> str | None:
+    """``"corpus"`` for a folder of simulated lives (a manifest of kind ``lives``, or no manifest and lives
+    files), ``"file"`` for a lives file, else None (a records corpus, a record file, or nothing readable)."""
+    from .trajectory import FILE_TYPE
+
+    path = Path(path)
+
+    def is_lives_file(p: Path) -> bool:
+        import h5py
+
+        try:
+            with h5py.File(p, "r") as f:
+                tag = f.attrs.get("file_type")
+        except (OSError, RuntimeError):
+            return False
+        return (tag.decode() if isinstance(tag, bytes) else tag) == FILE_TYPE
+
+    if path.is_dir():
+        try:
+            doc = manifest.read_manifest(path)
+        except ConfigError:
+            return None
+        if doc is not None:
+            return "corpus" if isinstance(doc.get("config"), dict) and doc["config"].get("kind") == KIND else None
+        files = sorted(path.glob("*.h5"))
+        return "corpus" if files and is_lives_file(files[0]) else None
+    if path.is_file() and path.suffix.lower() in (".h5", ".hdf5"):
+        return "file" if is_lives_file(path) else None
+    return None
+
+
+@dataclass
+class LivesSummary:
+    """What ``faultgen inspect`` prints of a lives corpus folder or file (labels and attributes only)."""
+
+    path: Path
+    kind: str  # "corpus" or "file"
+    manifest: dict | None = None
+    files: list[Path] | None = None
+    bytes: int = 0
+    lives: int = 0
+    snapshots: int = 0
+    snapshots_per_life: list[int] | None = None
+    life_s: list[float] | None = None
+    fs_hz: set | None = None
+    interval_s: set | None = None
+    samples: set | None = None
+    channels: set | None = None
+    failure: set | None = None
+    failed_by: dict | None = None
+    conditions: dict | None = None
+    stages: dict | None = None
+    unreadable: list[str] | None = None
+
+
+def summarize_lives(path: str | Path) -> LivesSummary:
+    """Count the lives, snapshots, stages, conditions and failure causes of a lives corpus folder (its
+    manifest's shards, else its ``*.h5`` files) or file; a shard that cannot be read is listed in
+    ``unreadable`` with its reason (its signal is not read: ``--verify`` checks the bytes)."""
+    import json
+
+    import h5py
+    import numpy as np
+
+    from .trajectory import FILE_TYPE, STAGES
+
+    path = Path(path)
+    kind = "corpus" if path.is_dir() else "file"
+    doc = manifest.read_manifest(path) if kind == "corpus" else None
+    if kind == "file":
+        files = [path]
+    elif doc is not None:
+        files = [path / e["file"] for e in doc["shards"]]
+    else:
+        files = sorted(path.glob("*.h5"))
+    s = LivesSummary(path, kind, doc, files, snapshots_per_life=[], life_s=[], fs_hz=set(), interval_s=set(),
+                     samples=set(), channels=set(), failure=set(), failed_by={}, conditions={},
+                     stages={name: 0 for name in STAGES}, unreadable=[])
+    for f in files:
+        try:
+            s.bytes += f.stat().st_size
+            with h5py.File(f, "r") as h:
+                if h.attrs.get("file_type") != FILE_TYPE:
+                    raise ValueError(f"not a file of simulated lives (file_type {h.attrs.get('file_type')!r})")
+                lab = {k: h["labels"][k][()] for k in ("trajectory", "life_s", "stage", "speed_rpm", "radial_load_n")}
+                deg = json.loads(h.attrs["spec"]).get("degradation", {})
+                shape = h["signal"].shape
+                s.fs_hz.add(float(h.attrs["fs_hz"]))
+                s.interval_s.add(float(h.attrs["interval_s"]))
+                s.channels.add(tuple(json.loads(h.attrs.get("channels", "[]"))))
+                ended = json.loads(h.attrs.get("failed_by", "{}"))
+        except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
+            s.unreadable.append(f"{f.name} ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})")
+            continue
+        s.samples.add(int(shape[2]))
+        s.failure.add((deg.get("failure_peak_g"), deg.get("failure_spall_mm")))
+        traj = lab["trajectory"]
+        starts = np.flatnonzero(np.r_[True, traj[1:] != traj[:-1]])
+        ends = np.r_[starts[1:], traj.size]
+        for a, b in zip(starts, ends):
+            s.lives += 1
+            s.snapshots_per_life.append(int(b - a))
+            s.life_s.append(float(lab["life_s"][a]))
+            cond = (float(lab["speed_rpm"][a]), float(lab["radial_load_n"][a]))
+            s.conditions[cond] = s.conditions.get(cond, 0) + 1
+            how = ended.get(str(int(traj[a])), "?")
+            s.failed_by[how] = s.failed_by.get(how, 0) + 1
+        s.snapshots += int(traj.size)
+        for k, name in enumerate(STAGES):
+            s.stages[name] += int(np.count_nonzero(lab["stage"] == k))
+    return s
+
+
 __all__ = ["KIND", "CorpusResult", "LifeShardTask", "corpus_config", "corpus_files", "data_files", "is_corpus",
-           "open_lives", "read_runs", "shard_ranges", "simulate_corpus"]
+           "lives_path", "open_lives", "read_runs", "shard_ranges", "simulate_corpus", "summarize_lives",
+           "LivesSummary"]
