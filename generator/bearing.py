@@ -162,9 +162,64 @@ def describe(preset: str | None, geometry: dict | Bearing | None = None) -> str:
             f"{float(value('pitch_diameter_mm')):g} mm pitch circle, contact angle {float(value('contact_angle_deg')):g} deg")
 
 
+OWN_GEOMETRY = ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "bore_diameter_mm", "outer_diameter_mm",
+                "contact_angle_deg")
+"""The ``[bearing]`` keys that give a bearing by its dimensions (a table that sets one and names no preset
+is a bearing of its own: :func:`own_bearing`)."""
+
+DEFAULT_PRESET = "paper-6205"
+"""The preset of a config that names none (the registry's default of ``bearing.preset``)."""
+
+
+def own_bearing(keys, where: str = "") -> str | None:
+    """Check a ``[bearing]`` table as written (``{name: value}``, without the ``bearing.`` prefix; None is
+    unset) and say what is derived.
+
+    A table that names ``preset`` modifies that preset, and one that gives no dimension is the default
+    preset: both are taken as they are (None).  A table that gives dimensions and no preset is a bearing of
+    its own: it must give what the kinematics need (``n_balls``, ``ball_diameter_mm``, ``pitch_diameter_mm``
+    or the bore and outside diameters it is derived from, and the outside diameter or the bore beside the
+    pitch diameter), else a ConfigError names the missing key; nothing is taken from a preset.  Returns one
+    line saying what was derived (the pitch diameter (D_i + D_o)/2, the outside diameter 2 d_m - D_i or the
+    bore 2 d_m - D_o), or None where nothing was."""
+    given = {k: v for k, v in dict(keys).items() if v is not None}
+    if given.get("preset") is not None or not any(k in given for k in OWN_GEOMETRY):
+        return None
+
+    def missing(key: str, what: str) -> ConfigError:
+        return ConfigError(f"{where + ': ' if where else ''}bearing.{key} missing: a bearing given by its dimensions (no bearing.preset) "
+                           f"needs {what}; nothing is taken from a preset (or name the preset these dimensions "
+                           "modify with bearing.preset)")
+
+    for key in ("n_balls", "ball_diameter_mm"):
+        if key not in given:
+            raise missing(key, f"its {'number of balls' if key == 'n_balls' else 'ball diameter'}")
+    pitch, bore, outer = (given.get(k) for k in ("pitch_diameter_mm", "bore_diameter_mm", "outer_diameter_mm"))
+    if pitch is None:
+        if bore is None or outer is None:
+            raise missing("pitch_diameter_mm", "its pitch (ball-centre) diameter, or bearing.bore_diameter_mm and "
+                          "bearing.outer_diameter_mm to derive it as (bore + outside diameter) / 2")
+        return (f"{where + ': ' if where else ''}pitch diameter {(bore + outer) / 2:g} mm, derived as (bore {bore:g} + outside diameter "
+                f"{outer:g}) / 2 (give bearing.pitch_diameter_mm where the data sheet has it)")
+    if outer is None:
+        if bore is None:
+            raise missing("outer_diameter_mm", "its outside diameter (or its bore, bearing.bore_diameter_mm, "
+                          "to derive it as 2 x pitch diameter - bore)")
+        return f"{where + ': ' if where else ''}outside diameter {2 * pitch - bore:g} mm, derived as 2 x pitch diameter {pitch:g} - bore {bore:g}"
+    if bore is None:
+        return f"{where + ': ' if where else ''}bore {2 * pitch - outer:g} mm, derived as 2 x pitch diameter {pitch:g} - outside diameter {outer:g}"
+    return None
+
+
 def resolve_bearing(cfg) -> Bearing:
     """The Bearing of a typed config (:class:`generator.config.Config`): the preset of its ``[bearing]``
-    section with any dimension it sets applied."""
+    section with any dimension it sets applied.
+
+    Ring dimensions it leaves out are derived from those it gives, not taken from the preset (the pitch
+    diameter (D_i + D_o)/2 of a bore and an outside diameter; the outside diameter 2 d_m - D_i of a pitch
+    diameter and a bore).  The bore, which only the inner ring's depth check reads, is derived as 2 d_m - D_o
+    only for the default preset (a bearing of its own, :func:`own_bearing`): a named preset modified keeps
+    the preset's bore, as before the bore had a key."""
     keys = cfg.bearing
     base = PRESETS[keys.preset]
     overrides = {}
@@ -173,6 +228,16 @@ def resolve_bearing(cfg) -> Bearing:
         value = getattr(keys, field)
         if value is not None:
             overrides[field] = value
+    bore = keys.bore_diameter_mm
+    if bore is not None:
+        overrides["inner_diameter_mm"] = bore
+        if keys.pitch_diameter_mm is None and keys.outer_diameter_mm is not None:
+            overrides["pitch_diameter_mm"] = (bore + keys.outer_diameter_mm) / 2
+        elif keys.pitch_diameter_mm is not None and keys.outer_diameter_mm is None:
+            overrides["outer_diameter_mm"] = 2 * keys.pitch_diameter_mm - bore
+    elif (keys.preset == DEFAULT_PRESET and keys.pitch_diameter_mm is not None
+          and keys.outer_diameter_mm is not None):
+        overrides["inner_diameter_mm"] = 2 * keys.pitch_diameter_mm - keys.outer_diameter_mm
     if "ball_diameter_mm" in overrides and "ball_mass_kg" not in overrides:
         overrides["ball_mass_kg"] = None  # recompute from the new diameter
     bearing = replace(base, **overrides) if overrides else base
@@ -190,4 +255,13 @@ def resolve_bearing(cfg) -> Bearing:
     if bearing.n_balls * bearing.ball_diameter_mm >= math.pi * bearing.pitch_diameter_mm:
         raise ConfigError(f"bearing.n_balls: {bearing.n_balls} balls of {bearing.ball_diameter_mm:g} mm "
                           f"do not fit on a {bearing.pitch_diameter_mm:g} mm pitch circle")
+    if bearing.inner_diameter_mm <= 0 or bearing.inner_section_mm <= 0:
+        if bore is None:
+            raise ConfigError(
+                f"bearing.pitch_diameter_mm: a {bearing.pitch_diameter_mm:g} mm pitch diameter and a "
+                f"{bearing.outer_diameter_mm:g} mm outside diameter leave a {bearing.inner_diameter_mm:g} mm bore "
+                "(2 x pitch diameter - outside diameter): check both, or give bearing.bore_diameter_mm")
+        raise ConfigError(
+            f"bearing.bore_diameter_mm: a {bearing.inner_diameter_mm:g} mm bore does not fit inside the inner raceway "
+            f"({bearing.pitch_diameter_mm - bearing.ball_diameter_mm:g} mm)")
     return bearing

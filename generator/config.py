@@ -27,7 +27,9 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from .io.hashing import canonical_json
-from .params import BY_KEY, PARAMS, SECTIONS, ConfigError, lookup, parse_fault_type
+from .params import BY_KEY, OMITTED_WHEN_UNSET, PARAMS, SECTIONS, ConfigError, lookup, parse_fault_type
+from .bearing import own_bearing
+from .errors import warn
 from .validation import refuse
 
 
@@ -97,6 +99,7 @@ def resolve(flat: Mapping[str, Any]) -> dict[str, Any]:
     for key in flat:
         lookup(key)
     cfg = {p.key: p.check(flat.get(p.key, p.default)) for p in PARAMS}
+    own_bearing(_bearing_keys(flat))  # a bearing of its own gives its geometry (generator.bearing.own_bearing)
     ftype, size = cfg["fault.type"], cfg["fault.size_mm"]
     if ftype == "none" and size != 0:
         raise refuse("fault.size_mm", size, "0 for a healthy bearing (fault.type = 'none')")
@@ -142,7 +145,16 @@ def build(source: str | Path | Mapping[str, Any] | None = None,
     for key, value in (overrides or {}).items():
         lookup(key)
         flat[key] = value
-    return Config.from_flat(flat)
+    cfg = Config.from_flat(flat)
+    derived = own_bearing(_bearing_keys(flat))
+    if derived:
+        warn(derived)
+    return cfg
+
+
+def _bearing_keys(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``bearing.*`` keys of a flat config as ``{name: value}``."""
+    return {k.split(".", 1)[1]: v for k, v in flat.items() if k.startswith("bearing.")}
 
 
 def load(path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Config":
@@ -153,7 +165,8 @@ def load(path: str | Path | None = None, overrides: Iterable[str] = ()) -> "Conf
 def to_json(cfg: "Config | Mapping[str, Any]") -> str:
     """Canonical JSON of a resolved config, typed or flat (sorted keys, no whitespace): what a record file
     stores as ``config_json`` (and hashes as ``config_sha256``)."""
-    return canonical_json(nest(cfg.to_flat() if isinstance(cfg, Config) else cfg))
+    flat = cfg.to_flat() if isinstance(cfg, Config) else cfg
+    return canonical_json(nest({k: v for k, v in flat.items() if v is not None or k not in OMITTED_WHEN_UNSET}))
 
 
 def from_json(text: str) -> dict[str, Any]:
@@ -170,6 +183,7 @@ class BearingConfig:
     n_balls: int | None
     ball_diameter_mm: float | None
     pitch_diameter_mm: float | None
+    bore_diameter_mm: float | None
     outer_diameter_mm: float | None
     contact_angle_deg: float | None
     ball_mass_kg: float | None

@@ -282,6 +282,7 @@ class MachineSetup:
         else:
             for k in BEARING_KEYS:
                 out[f"bearing.{k}"] = getattr(self.bearing, k)
+            out["bearing.bore_diameter_mm"] = self.bearing.inner_diameter_mm  # given or derived: said by init
         out["signal.fs_hz"] = self.fs_hz
         out["signal.duration_s"] = self.duration_s
         out.update(MACHINE_STATIC)

@@ -72,13 +72,17 @@ def _p(section, name, kind, default, unit, help, column=None, **kw) -> Param:
 
 PARAMS: tuple[Param, ...] = (
     _p("", "seed", "int", 0, "", "root random seed (noise, slip jitter)", low=0, high=2**63 - 1),
-    # bearing: None means "take the preset's value"
+    # bearing: None means "take the preset's value" (a bearing given by its dimensions alone: see
+    # generator.bearing.own_bearing)
     _p("bearing", "preset", "str", "paper-6205", "", "bearing geometry preset", column="bearing",
        choices=PRESET_NAMES),
     _p("bearing", "n_balls", "int", None, "", "number of rolling elements", low=3, high=64, optional=True),
     _p("bearing", "ball_diameter_mm", "float", None, "mm", "rolling element diameter D_r",
        low=0, low_open=True, high=200, optional=True),
     _p("bearing", "pitch_diameter_mm", "float", None, "mm", "pitch circle diameter d_m",
+       low=0, low_open=True, high=2000, optional=True),
+    _p("bearing", "bore_diameter_mm", "float", None, "mm", "bore (inner ring inside diameter) D_i; with "
+       "outer_diameter_mm it gives the pitch diameter (D_i + D_o)/2 where that is not set",
        low=0, low_open=True, high=2000, optional=True),
     _p("bearing", "outer_diameter_mm", "float", None, "mm", "outer ring diameter D_o (the paper's R_o = D_o/2)",
        low=0, low_open=True, high=3000, optional=True),
@@ -279,6 +283,11 @@ TABLE = Table("simulator", "key", PARAMS, title="Simulator keys", intro=(
     "the `params/` column named here ([record format](../record-format.md)); these keys, and only these, make "
     "a record's config and its hash."))
 """The simulator's keys as a table of the one option registry (:mod:`generator.validation`)."""
+
+OMITTED_WHEN_UNSET = ("bearing.bore_diameter_mm",)
+"""Keys added after the record format and the config hash were fixed: a config's canonical JSON (its hash)
+and a record's ``params/`` columns hold them only where they are set, so that every config that leaves
+them out keeps its hash, and its records and corpora their bytes."""
 
 BY_KEY: dict[str, Param] = TABLE.by_key
 SECTIONS = tuple(dict.fromkeys(p.section for p in PARAMS if p.section))

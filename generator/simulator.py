@@ -25,7 +25,7 @@ import numpy as np
 from .bearing import Bearing, resolve_bearing
 from .config import Config
 from .errors import ConfigError, SimulationError
-from .params import BY_KEY, CLASSES, PARAMS, class_of
+from .params import BY_KEY, CLASSES, OMITTED_WHEN_UNSET, PARAMS, class_of
 from .chain import machine
 from .chain.sensor import Chain, add_noise, background_segment, holds_whole_stream, load_background, resampler
 from .physics import excitation, general, static, structure
@@ -636,7 +636,8 @@ def sensor_signal(model: KernelSetup, block_steps: int = BLOCK_STEPS) -> np.ndar
 def record_params(cfg: Config, model: KernelSetup) -> dict[str, Any]:
     """The per-record ``params/`` columns: every registry key (the flat form, :meth:`Config.to_flat`) plus
     the derived truth."""
-    out: dict[str, Any] = {BY_KEY[key].column: value for key, value in cfg.to_flat().items()}
+    out: dict[str, Any] = {BY_KEY[key].column: value for key, value in cfg.to_flat().items()
+                           if value is not None or key not in OMITTED_WHEN_UNSET}
     out["seed"] = cfg.seed
     out.update(model.frequencies)
     out["delta_o_um"] = model.delta_o * 1e6

@@ -127,7 +127,7 @@ def test_a_near_key_is_found_beside_its_table_prefix():
 
 
 def test_values_are_coerced_as_each_option_set_always_did():
-    assert config.resolve({"bearing.n_balls": 9.0})["bearing.n_balls"] == 9  # a whole float is a simulator integer
+    assert config.resolve({"bearing.preset": "paper-6205", "bearing.n_balls": 9.0})["bearing.n_balls"] == 9  # a whole float is a simulator integer
     with pytest.raises(ConfigError, match=r"^epochs = 2.0: must be an integer >= 1$"):
         TrainConfig().set("epochs", 2.0)  # a training integer is an integer
     assert dg.Degradation.from_mapping({"paris_exponent": 3}).paris_exponent == 3.0

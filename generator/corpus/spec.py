@@ -41,7 +41,8 @@ from typing import Any, Iterable, Iterator, Mapping
 import numpy as np
 
 from ..config import parse_override, read_toml
-from ..errors import ConfigError
+from ..bearing import own_bearing
+from ..errors import ConfigError, warn
 from ..io.hashing import canonical_json, canonical_sha256
 from ..params import BY_KEY, SECTIONS, Param, lookup
 from ..validation import refuse
@@ -64,6 +65,8 @@ NOT_SWEEPABLE = {
     "seed": "each record's seed is derived from the top-level `seed` and the record's index",
     "signal.fs_hz": "every record of a corpus has the same sample rate and length; set it in [static]",
     "signal.duration_s": "every record of a corpus has the same sample rate and length; set it in [static]",
+    "bearing.bore_diameter_mm": "every record of a corpus carries its params/ column or none does; set it in "
+                                "[static]",
 }
 
 
@@ -529,8 +532,13 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
     path = Path(path)
     doc = read_toml(path)
     try:
-        return dataclasses.replace(parse_spec(apply_overrides(doc, overrides), default_name=path.stem),
+        spec = dataclasses.replace(parse_spec(apply_overrides(doc, overrides), default_name=path.stem),
                                    source=str(path))
+        if not any(k.startswith("bearing.") for k in spec.swept_keys):  # one bearing: its derived dimensions said
+            derived = own_bearing({k.split(".", 1)[1]: v for k, v in spec.static.items() if k.startswith("bearing.")})
+            if derived:
+                warn(derived)
+        return spec
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
 

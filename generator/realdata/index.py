@@ -33,11 +33,12 @@ import csv
 import io
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence, TextIO
 
-from ..errors import ConfigError
+from ..errors import ConfigError, warn
 from .checks import check_row
 
 COLUMNS = ("path", "label", "fs_hz", "speed_rpm", "variable", "channel", "scale", "group", "bearing")
@@ -357,6 +358,11 @@ def resolve_bearing(spec: str | None, base: Path, where: str = ""):
                               "give bearing.preset or the bearing's dimensions")
         else:
             doc = {"bearing": doc["bearing"]}
-        return from_config(build(doc))
+        with warnings.catch_warnings(record=True) as said:  # a derived dimension is said naming the file
+            warnings.simplefilter("always")
+            bearing = from_config(build(doc))
+        for w in said:
+            warn(f"bearing file {spec}: {w.message}")  # once per file, not per row naming it
+        return bearing
     except ConfigError as exc:
         raise ConfigError(f"{where}: bearing file {spec}: {exc}") from None
