@@ -279,3 +279,32 @@ def test_append_indexes_files_of_another_unit_in_a_run_of_their_own(tmp_path, ca
     _one_line_error(capsys, main(base + ["--pattern", "{label}_{speed_rpm}.wav", "--scale", "490.3325",
                                          "--append"]), f"the same record as row 3 (file {d / 'OR_900.wav'}")
     assert len(read_index(out).rows) == 2  # nothing written by the refused run
+
+
+def test_append_keeps_the_earlier_rows_byte_for_byte(tmp_path, capsys):
+    """--append adds rows after the index's own, which keep their bytes: a field with leading zeros
+    (severity 050) is not read back as the number 50, and a hand-written index keeps its cells, its line
+    ends and its byte-order mark; the appended rows are written in its header's columns."""
+    d = tmp_path / "rig"
+    d.mkdir()
+    for name, seed in (("IR_050_1500.wav", 1), ("OR_007_1500.wav", 2)):
+        wavfile.write(d / name, 12000, sig(6000, seed).astype(np.float32))
+    out = tmp_path / "index.csv"
+    base = ["index", str(d), "--label", "IR=inner_race", "OR=outer_race", "--out", str(out)]
+    assert main(base + ["--pattern", "{label:IR}_{severity}_{speed_rpm}.wav"]) == 0
+    before = out.read_bytes()
+    assert b",050" in before
+    assert main(base + ["--pattern", "{label:OR}_{severity}_{speed_rpm}.wav", "--append"]) == 0
+    after = out.read_bytes()
+    assert after.startswith(before) and after[len(before):].count(b"\n") == 1
+    assert after[len(before):].rstrip().endswith(b",007")
+    # a hand-written index: CRLF line ends, a byte-order mark, a rate without ".0", a column order of its own
+    hand = "\ufeffpath,label,speed_rpm,fs_hz,variable,severity\r\nrig/IR_050_1500.wav,inner_race,1500,12000,0,050\r\n"
+    out.write_bytes(hand.encode("utf-8"))
+    assert main(base + ["--pattern", "{label:OR}_{severity}_{speed_rpm}.wav", "--append"]) == 0
+    assert out.read_bytes() == (hand + "rig/OR_007_1500.wav,outer_race,1500.0,12000.0,0,007\r\n").encode("utf-8")
+    capsys.readouterr()
+    # new rows filling a column the index lacks are refused, the index left as it was
+    _one_line_error(capsys, main(base + ["--pattern", "{label:IR}_{severity}_{speed_rpm}.wav", "--channel", "housing",
+                                         "--append"]), f"--append: {out} has no 'channel' column")
+    assert out.read_bytes().startswith(hand.encode("utf-8"))

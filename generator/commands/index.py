@@ -94,10 +94,13 @@ def run(args: argparse.Namespace) -> int:
                        bearing=args.bearing, group=args.group, out=None if earlier is not None else args.out,
                        warn=notes.append)
     if earlier is not None:
-        from ..realdata.index import combined, publish_index
+        from ..io.atomic import atomic_path
+        from ..realdata.index import appended_text, combined
 
-        idx = combined(earlier, idx)
-        publish_index(idx, args.out)
+        text = appended_text(args.out, idx)  # the earlier rows byte for byte, the new ones after them
+        idx = combined(earlier, idx)  # a record listed twice is refused
+        with atomic_path(args.out) as tmp:
+            tmp.write_bytes(text.encode("utf-8"))
     for note in notes:
         print(f"faultgen: note: {note}", file=sys.stderr)
     if args.out:

@@ -307,6 +307,31 @@ def combined(first: RecordIndex, second: RecordIndex) -> RecordIndex:
     return out
 
 
+def appended_text(earlier: str | Path, index: RecordIndex) -> str:
+    """The text of the index file ``earlier`` with the rows of ``index`` after its own, which are kept byte for
+    byte (their cells as written, ``050`` stays ``050``; its header, line ends and any byte-order mark too): the
+    new rows in its header's columns, paths relative to its folder.  A column the new rows fill that its header
+    lacks is a ConfigError naming it."""
+    earlier = Path(earlier)
+    text = earlier.read_bytes().decode("utf-8")  # not read_text: its newline translation would turn CRLF to LF
+    header = [h.strip() for h in next(csv.reader(io.StringIO(text.lstrip("\ufeff"))), [])]
+    rows = rebase(absolute_rows(index), earlier.resolve().parent)
+    for r in rows:
+        for name, value in r.cells().items():
+            if name not in header and value is not None and not (name == "scale" and value == 1.0):
+                raise ConfigError(f"--append: {earlier} has no {name!r} column, which the new rows fill "
+                                  f"({r.where or r.path}): write a new index, or append rows of its columns")
+    newline = "\r\n" if "\r\n" in text else "\n"
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator=newline)
+    for r in rows:
+        cells = r.cells()
+        w.writerow(["" if cells.get(k) is None else _cell(cells.get(k)) for k in header])
+    if text and not text.endswith(("\n", "\r")):
+        text += newline
+    return text + buf.getvalue()
+
+
 def index_text(index: RecordIndex, folder: str | Path | None = None) -> str:
     """The CSV text of ``index``: paths relative to ``folder`` (None: absolute)."""
     rows = absolute_rows(index)
