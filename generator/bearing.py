@@ -180,8 +180,8 @@ def own_bearing(keys, where: str = "") -> str | None:
     its own: it must give what the kinematics need (``n_balls``, ``ball_diameter_mm``, ``pitch_diameter_mm``
     or the bore and outside diameters it is derived from, and the outside diameter or the bore beside the
     pitch diameter), else a ConfigError names the missing key; nothing is taken from a preset.  Returns one
-    line saying what was derived (the pitch diameter (D_i + D_o)/2, the outside diameter 2 d_m - D_i or the
-    bore 2 d_m - D_o), or None where nothing was."""
+    line saying what was derived (the pitch diameter (D_i + D_o)/2 or the outside diameter 2 d_m - D_i), or
+    None where nothing was (a bore left out is 2 d_m - D_o unsaid: only the inner ring's depth check reads it)."""
     given = {k: v for k, v in dict(keys).items() if v is not None}
     if given.get("preset") is not None or not any(k in given for k in OWN_GEOMETRY):
         return None
@@ -206,9 +206,7 @@ def own_bearing(keys, where: str = "") -> str | None:
             raise missing("outer_diameter_mm", "its outside diameter (or its bore, bearing.bore_diameter_mm, "
                           "to derive it as 2 x pitch diameter - bore)")
         return f"{where + ': ' if where else ''}outside diameter {2 * pitch - bore:g} mm, derived as 2 x pitch diameter {pitch:g} - bore {bore:g}"
-    if bore is None:
-        return f"{where + ': ' if where else ''}bore {2 * pitch - outer:g} mm, derived as 2 x pitch diameter {pitch:g} - outside diameter {outer:g}"
-    return None
+    return None  # a bore left out is 2 d_m - D_o (resolve_bearing): only the inner ring's depth check reads it
 
 
 def resolve_bearing(cfg) -> Bearing:
