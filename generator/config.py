@@ -30,7 +30,7 @@ from .io.hashing import canonical_json
 from .params import BY_KEY, OMITTED_WHEN_UNSET, PARAMS, SECTIONS, ConfigError, lookup, parse_fault_type
 from .bearing import own_bearing
 from .errors import warn
-from .validation import refuse
+from .validation import refuse, unknown
 
 
 def flatten(doc: Mapping[str, Any], *, source: str = "config") -> dict[str, Any]:
@@ -79,6 +79,8 @@ def parse_override(text: str, extra_keys: Iterable[str] = ()) -> tuple[str, Any]
         raise ConfigError(f"--set {text!r}: expected SECTION.KEY=VALUE")
     key, raw = (s.strip() for s in text.split("=", 1))
     if key not in extra_keys:
+        if key not in BY_KEY:  # named as written on the command line, not blamed on a config file
+            raise unknown(key, "key", [*BY_KEY, *extra_keys], as_written=f"--set {text}")
         param = lookup(key)
         if raw.lower() == "none" and param.optional and param.kind != "str":
             return key, None

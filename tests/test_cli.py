@@ -75,7 +75,7 @@ BAD = [
     ("missing file", ["simulate", "nope.toml"], "nope.toml: no such config file"),
     ("invalid toml", ["simulate", "{bad}"], "invalid TOML"),
     ("unknown key", ["simulate", "{good}", "--set", "operating.sped_rpm=3"],
-     "operating.sped_rpm: unknown key (did you mean 'operating.speed_rpm'?)"),
+     "--set operating.sped_rpm=3: unknown key (did you mean 'operating.speed_rpm'?)"),
     ("wrong type", ["simulate", "{good}", "--set", "operating.speed_rpm=fast"],
      "operating.speed_rpm = 'fast': must be a number > 0 and <= 60000 rpm"),
     ("negative speed", ["simulate", "{good}", "--set", "operating.speed_rpm=-5"],

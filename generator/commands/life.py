@@ -53,10 +53,33 @@ def run(args: argparse.Namespace) -> int:
 def _overrides(args: argparse.Namespace) -> dict:
     from ..ml.options import parse_set
 
-    out = dict(parse_set(text, example="life.interval_s=20") for text in args.sets)
+    out = {}
+    for text in args.sets:
+        key, value = parse_set(text, example="life.interval_s=20")
+        _known_set_key(key, text)
+        out[key] = value
     if args.seed is not None:
         out["seed"] = args.seed
     return out
+
+
+def _known_set_key(key: str, text: str) -> None:
+    """A ``--set`` key a lives config takes (top-level, ``life.*``, ``degradation.*`` or a simulator key), else
+    one ConfigError naming the ``--set`` as written, with the closest key."""
+    from ..life.degradation import TABLE as DEGRADATION
+    from ..life.trajectory import LIFE_TABLE
+    from ..params import BY_KEY
+    from ..validation import unknown
+
+    if key.startswith("life."):
+        known = [k for k in LIFE_TABLE.by_key if k.count(".") == 1]
+        noun = LIFE_TABLE.noun
+    elif key.startswith("degradation."):
+        known, noun = list(DEGRADATION.by_key), DEGRADATION.noun
+    else:
+        known, noun = ["seed", "name", *BY_KEY], "key of a lives config"
+    if key not in known:
+        raise unknown(key, noun, known, as_written=f"--set {text}")
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -184,6 +207,10 @@ def train_rul(args: argparse.Namespace) -> int:
         key, sep, value = text.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--set {text}: expected KEY=VALUE")
+        if key.strip() not in model.RUL_TABLE.by_key:
+            from ..validation import unknown
+
+            raise unknown(key.strip(), model.RUL_TABLE.noun, model.RUL_TABLE.by_key, as_written=f"--set {text}")
         try:
             values[key.strip()] = tomllib.loads(f"v = {value}")["v"]
         except tomllib.TOMLDecodeError:

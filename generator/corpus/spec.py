@@ -540,6 +540,8 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
                 warn(derived)
         return spec
     except ConfigError as exc:
+        if str(exc).startswith("--set "):  # a --set's own mistake: the file is not to blame
+            raise
         raise ConfigError(f"{path}: {exc}") from None
 
 

@@ -1,0 +1,68 @@
+"""Refusals of the command line name what the user typed: a misspelt ``--set`` key is the ``--set``'s, with
+the closest key, never blamed on the config file; an unknown flag of a subcommand points to that
+subcommand's help."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from generator.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def one_error(capsys, argv: list[str]) -> str:
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's refusals exit from the parser
+        code = exc.code
+    assert code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("faultgen: error: "), lines
+    return lines[0].removeprefix("faultgen: error: ")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sweep", "configs/smoke.toml", "--dry-run", "--set", "recods=3"],
+     "--set recods=3: unknown key (did you mean 'records'?)"),
+    (["sweep", "configs/smoke.toml", "--dry-run", "--set", "operating.sped_rpm=3"],
+     "--set operating.sped_rpm=3: unknown key (did you mean 'operating.speed_rpm'?)"),
+    (["simulate", "configs/cwru_ball.toml", "--out", "{tmp}/x.h5", "--set", "fault.sise_mm=0.2"],
+     "--set fault.sise_mm=0.2: unknown key (did you mean 'fault.size_mm'?)"),
+    (["life", "simulate", "configs/pronostia.toml", "--lives", "1", "--out", "{tmp}/l", "--set", "life.interval=5"],
+     "--set life.interval=5: unknown [life] key (did you mean 'life.interval_s'?)"),
+    (["life", "simulate", "configs/pronostia.toml", "--lives", "1", "--out", "{tmp}/l", "--set", "sed=3"],
+     "--set sed=3: unknown key of a lives config (did you mean 'seed'?)"),
+    (["train", "--task", "rul", "--data", "{tmp}/none.h5", "--out", "{tmp}/m.pt", "--set", "step=9"],
+     "--set step=9: unknown RUL option (did you mean 'steps'?)"),
+])
+def test_a_misspelt_set_key_is_named_as_written_with_the_closest_key(capsys, monkeypatch, tmp_path, argv, message):
+    monkeypatch.chdir(ROOT)
+    got = one_error(capsys, [a.replace("{tmp}", str(tmp_path)) for a in argv])
+    assert got == message
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, sub", [
+    (["sweep", "configs/smoke.toml", "--bogus"], "sweep"),
+    (["evaluate", "--model", "m.pt", "--bogus"], "evaluate"),
+    (["life", "simulate", "configs/pronostia.toml", "--lives", "1", "--out", "l", "--bogus"], "life simulate"),
+])
+def test_an_unknown_flag_points_to_the_subcommand_s_help(capsys, monkeypatch, argv, sub):
+    monkeypatch.chdir(ROOT)
+    got = one_error(capsys, argv)
+    assert got == f"{sub}: unrecognized arguments: --bogus (see `faultgen {sub} --help`)"
+
+
+def test_evaluate_takes_threads_as_train_and_adapt_do(capsys, monkeypatch, tmp_path):
+    import torch
+
+    seen = []
+    monkeypatch.setattr(torch, "set_num_threads", seen.append)
+    one_error(capsys, ["evaluate", "--model", str(tmp_path / "none.pt"), "--index", str(tmp_path / "i.csv"),
+                       "--threads", "1"])  # refused for the missing model, after the threads were set
+    assert seen == [1]
+    assert "--threads" in one_error(capsys, ["evaluate", "--model", "m.pt", "--threads", "0"])
+    assert seen == [1]
