@@ -62,6 +62,16 @@ def build_parser(commands=COMMANDS) -> argparse.ArgumentParser:
     return parser
 
 
+def _innermost(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.ArgumentParser:
+    """The (sub)command parser ``args`` was parsed by (``faultgen life simulate``'s for that command line)."""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        name = getattr(args, subs[0].dest, None) if subs else None
+        if name not in (subs[0].choices if subs else {}):
+            return parser
+        parser = subs[0].choices[name]
+
+
 def _terminate(signum, frame):
     from .errors import Terminated
 
@@ -170,7 +180,10 @@ def main(argv: list[str] | None = None) -> int:
 
     standalone = argv is None  # the process ends when main returns (the faultgen command)
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # the subcommand's own error: its help, not the top-level one, lists its flags
+            _innermost(parser, args).error(f"unrecognized arguments: {' '.join(extra)}")
     except KeyboardInterrupt:
         _settle(standalone)
         print("faultgen: interrupted", file=sys.stderr)

@@ -20,6 +20,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     add_rul_arguments(p)  # --runs, --truth, --per-run: a model of `faultgen train --task rul`
     add_record_arguments(p)
     p.add_argument("--stride", type=int, default=None, help="samples between windows (default: the model's window)")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     p.add_argument("--by-speed", action="store_true",
                    help="also print window and record recall per speed and class (the JSON always has by_speed)")
     p.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
@@ -79,6 +80,12 @@ def record_arguments(args: argparse.Namespace) -> tuple[str | None, list | None]
 def run(args: argparse.Namespace) -> int:
     from . import evaluate_rul
 
+    if args.threads is not None:  # as train and adapt take it
+        if args.threads < 1:
+            raise refuse("--threads", args.threads, "an integer >= 1")
+        import torch
+
+        torch.set_num_threads(args.threads)
     if evaluate_rul.is_rul(args):  # a model of `faultgen train --task rul`: scored on run-to-failure runs
         return evaluate_rul.run(args)
     evaluate_rul.refuse_rul_options(args)
