@@ -107,7 +107,8 @@ from .cbst import _cbst, cbst_select
 from .common import (ADAPT_KEY, METHODS, SOURCE_EPOCH, TARGET_COLUMNS, UNLABELLED, AdaptConfig, Target, batch_norms,
                      derived_model_file, embedding, load_target, members, record_probabilities, relative_path,
                      seed_of, target_index, unlabelled_text, warn_retired)
-from .coral import _coral, check_source_corpus, coral_loss, partial_class_weights, source_data_paths, source_windows
+from .coral import (_coral, check_source_corpus, coral_loss, partial_class_weights, recorded_corpus, source_data_paths,
+                    source_windows)
 from .finetune import FINETUNE_DEFAULTS, FINETUNE_KEEPS, FINETUNE_SAMPLER, choose_shots, finetune
 from .guard import GUARD_AGREEMENT, GUARD_CHANGES, GUARD_CONFIDENCE, GuardResult, guard_line, judge
 from ..labelshift import bbse_priors, check_classes, em_priors, mask_probabilities, present_classes
@@ -146,16 +147,17 @@ def adapt(model_path: str | Path, target_idx: RecordIndex, config: AdaptConfig, 
     if config.method == "coral" or config.prior == "bbse":
         from ..train import Corpus
 
-        corpus = Corpus(source_data_paths(ckpt, data), verify=verify, allow_incomplete=allow_incomplete)
+        corpus = Corpus(source_data_paths(ckpt, data, model_path), verify=verify, allow_incomplete=allow_incomplete)
         source_identity = corpus.identity()
         if not data:  # the model file's own corpus, found by its recorded path: it must be the corpus it recorded
-            recorded = {e.get("path"): e.get("manifest_sha256") for e in ckpt.get("data") or [] if isinstance(e, dict)}
+            recorded = {str(p): (want, where) for p, want, where in recorded_corpus(ckpt, model_path)}
             for entry in source_identity:
-                want, got = recorded.get(entry.get("path")), entry.get("manifest_sha256")
+                want, where = recorded.get(entry.get("path"), (None, ""))
+                got = entry.get("manifest_sha256")
                 if want and got != want:
                     raise ConfigError(f"{entry['path']}: its manifest sha256 {str(got)[:12]} is not the "
                                       f"{want[:12]} the model file {model_path} was trained on (another corpus at "
-                                      "that path, read from the folder this command runs in): give --data DIR")
+                                      f"that path, read from {where}): give --data DIR")
         check_source_corpus(ckpt, corpus)
     target = load_target(target_idx, ckpt)
     log(f"adapting {len(members(model))} model(s) by {config.method} to {target.n_records} records "

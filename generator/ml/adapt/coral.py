@@ -24,19 +24,53 @@ def coral_loss(fs: torch.Tensor, ft: torch.Tensor) -> torch.Tensor:
 
 
 
-def source_data_paths(ckpt: Mapping[str, Any], data: Sequence[str | Path] | None) -> list[Path]:
-    """The corpus coral draws source windows from: ``data`` (``--data``), else the model file's ``data``."""
-    if data:
-        paths = [Path(p) for p in data]
-        origin = "--data"
-    else:
-        paths = [Path(e["path"]) for e in ckpt.get("data") or [] if isinstance(e, dict) and e.get("path")]
-        origin = "the model file's training corpus"
+def recorded_corpus(ckpt: Mapping[str, Any], model_path: str | Path | None = None) -> list[tuple[Path, str | None, str]]:
+    """The training corpus the model file records, each path found: (path, its recorded manifest sha256, where it
+    was found).  A relative path is as the training command was given it: it is looked for in the folder this
+    command runs in, then in the model file's folder (a model trained beside its corpus and used from another
+    folder); where both hold one, the one whose manifest is the recorded one.  Neither: a ConfigError naming
+    both folders."""
+    from ...io.snapshot import open_corpus
+
+    out = []
+    for e in ckpt.get("data") or []:
+        if not (isinstance(e, dict) and e.get("path")):
+            continue
+        p, want = Path(e["path"]), e.get("manifest_sha256")
+        places = [(p, "the folder this command runs in")]
+        if not p.is_absolute() and model_path is not None:
+            beside = Path(model_path).parent / p
+            if beside.resolve() != p.resolve():
+                places.append((beside, f"the model file's folder {Path(model_path).parent}"))
+        found = [(q, where) for q, where in places if q.exists()]
+        if not found:
+            folders = " nor in ".join(["the folder this command runs in"] + [w for _, w in places[1:]])
+            raise ConfigError(f"{p}: not found in {folders} (the model file's training corpus; --method coral "
+                              "needs the source corpus: give --data DIR)")
+        if want and len(found) > 1:
+            def manifest(q: Path) -> str | None:
+                try:
+                    return open_corpus(q, verify=False).identity().get("manifest_sha256")
+                except ConfigError:
+                    return None
+            found = [f for f in found if manifest(f[0]) == want] or found
+        out.append((found[0][0], want, found[0][1]))
+    return out
+
+
+def source_data_paths(ckpt: Mapping[str, Any], data: Sequence[str | Path] | None,
+                      model_path: str | Path | None = None) -> list[Path]:
+    """The corpus coral draws source windows from: ``data`` (``--data``), else the model file's ``data``
+    (:func:`recorded_corpus`)."""
+    if not data:
+        paths = [p for p, _, _ in recorded_corpus(ckpt, model_path)]
         if not paths:
             raise ConfigError("--method coral needs source data: the model file names no corpus (give --data DIR)")
+        return paths
+    paths = [Path(p) for p in data]
     for p in paths:
         if not p.exists():
-            raise ConfigError(f"{p}: not found ({origin}; --method coral needs the source corpus: give --data DIR)")
+            raise ConfigError(f"{p}: not found (--data; --method coral needs the source corpus: give --data DIR)")
     return paths
 
 
