@@ -648,7 +648,8 @@ def test_bbse_reads_the_source_corpus_and_is_recorded(model, rig, corpus, tmp_pa
 
 def test_coral_refuses_another_corpus_at_the_model_files_recorded_path(rig, tmp_path, monkeypatch, capsys):
     """Without --data, coral reads the corpus at the path the model file recorded (relative to the folder the
-    command runs in): another corpus found there is refused, naming both manifests' sha256."""
+    command runs in, or to the model file's folder; the recorded manifest chooses between the two): another
+    corpus found there alone is refused, naming both manifests' sha256."""
     monkeypatch.chdir(tmp_path)
     toy.write_toy_corpus(Path("c"), n_per_class=2, length=6000)
     out = tmp_path / "m.pt"
@@ -658,8 +659,13 @@ def test_coral_refuses_another_corpus_at_the_model_files_recorded_path(rig, tmp_
     (tmp_path / "elsewhere").mkdir()
     monkeypatch.chdir(tmp_path / "elsewhere")
     toy.write_toy_corpus(Path("c"), n_per_class=2, length=6000, seed=5)  # another corpus under the same name
+    assert _adapt(out, rig / "index.csv", tmp_path / "a.pt", "--method", "coral") == 0  # the one beside the model
+    (tmp_path / "a.pt").unlink()
+    capsys.readouterr()
+    (tmp_path / "c").rename(tmp_path / "c_moved")  # only the other one left
     _one_line_error(capsys, _adapt(out, rig / "index.csv", tmp_path / "a.pt", "--method", "coral"),
                     "c: its manifest sha256 ")
     assert not (tmp_path / "a.pt").exists()
+    (tmp_path / "c_moved").rename(tmp_path / "c")
     monkeypatch.chdir(tmp_path)  # the corpus it was trained on: adapts
     assert _adapt(out, rig / "index.csv", tmp_path / "a.pt", "--method", "coral") == 0
