@@ -66,3 +66,35 @@ def test_evaluate_takes_threads_as_train_and_adapt_do(capsys, monkeypatch, tmp_p
     assert seen == [1]
     assert "--threads" in one_error(capsys, ["evaluate", "--model", "m.pt", "--threads", "0"])
     assert seen == [1]
+
+
+def test_sweep_dry_run_says_normal_and_counts_one_shard_in_the_singular(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["sweep", "configs/smoke.toml", "--dry-run", "--set", "shard_size=100"]) == 0
+    out = capsys.readouterr().out
+    assert "32 records (normal 8, outer_race 8, inner_race 8, ball 8) in 1 shard of 100;" in out
+
+
+def test_evaluate_with_no_records_says_to_give_an_index(capsys, monkeypatch, tmp_path):
+    monkeypatch.setenv("FAULTGEN_CWRU_DIR", str(tmp_path / "none"))
+    got = one_error(capsys, ["evaluate", "--model", str(tmp_path / "m.pt")])
+    assert got.startswith("give the records to evaluate on: --index INDEX.csv (your own records) or --cwru DIR")
+
+
+def test_train_on_lives_points_to_task_rul(capsys, tmp_path):
+    import h5py
+
+    with h5py.File(tmp_path / "lives.h5", "w") as f:
+        f.attrs["file_type"] = "faultgen-lives"
+    got = one_error(capsys, ["train", "--data", str(tmp_path / "lives.h5"), "--out", str(tmp_path / "m.pt")])
+    assert got == (f"{tmp_path / 'lives.h5'}: simulated lives (faultgen life simulate), not fault records: a RUL "
+                   "model trains on them with --task rul (the fault classifier, on a corpus of faultgen sweep)")
+
+
+def test_a_window_longer_than_the_records_names_the_corpus(capsys, tmp_path):
+    import fixtures as toy
+
+    corpus = toy.write_toy_corpus(tmp_path / "c", n_per_class=1, length=4000)
+    got = one_error(capsys, ["train", "--data", str(corpus), "--out", str(tmp_path / "m.pt"), "--window", "8192"])
+    assert got.startswith(f"{corpus}") and "records of 4000 samples are shorter than the 8192-sample window" in got
+    assert not (tmp_path / "m.pt").exists()

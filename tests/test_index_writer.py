@@ -163,6 +163,8 @@ def test_a_rate_that_contradicts_the_file_is_refused_naming_both(rig_a, rig_b, t
     (["--pattern", "{label{x}}.mat"], "--pattern {label{x}}.mat: "),
     (["--pattern", "{1abc}.mat"], "--pattern {1abc}.mat: {1abc} is not a field"),
     (["--pattern", "{kind}{severity}_{speed_rpm}.mat", "--fs-hz", "51200"], "gives no label (a {label} field"),
+    (["--pattern", "{lable}{severity}_{speed_rpm}.mat", "--fs-hz", "51200"],
+     "--pattern {lable}{severity}_{speed_rpm}.mat: {lable} is an extra column, not the label (did you mean {label}?)"),
     ([*A_ARGS, "--fs-hz", "1e-300"], "--fs-hz: 1e-300 is outside the physical range (100 to 1e+08 Hz)"),
     ([*A_ARGS[:8], "--scale", "1e40", "--fs-hz", "51200"], "--scale: 1e+40 is outside the physical range"),
     ([*A_ARGS, "--fs-hz", "51200", "--label", "B=crack"], "--label B=crack: 'crack' is not one of normal"),

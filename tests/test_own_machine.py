@@ -150,7 +150,7 @@ def test_init_writes_a_sweep_config_and_training_options_from_the_index(tmp_path
     cfg = resolve(config_file="m.train.toml")
     assert cfg.window == 22528 and cfg.classes == ["normal", "outer_race", "inner_race"]
     assert main(["sweep", "m.toml", "--dry-run"]) == 0
-    assert "21 records (none 7, outer_race 7, inner_race 7)" in capsys.readouterr().out
+    assert "21 records (normal 7, outer_race 7, inner_race 7)" in capsys.readouterr().out
     # a preset named in the index's bearing column, the machine's 12 kHz: the CWRU corpus's rate, window, bands
     index = write_noise_rig(tmp_path / "cw", [("ball", 1730, 12000.0), ("normal", 1797, 12000.0)])
     text = index.read_text().splitlines()

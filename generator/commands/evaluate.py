@@ -114,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
         title = f"{args.model} on the records of {args.index}"
     else:
         directory = args.cwru or default_dir()
+        if not args.cwru and not directory.is_dir():  # neither source given: say how to give one
+            raise ConfigError(f"give the records to evaluate on: --index INDEX.csv (your own records) or --cwru DIR "
+                              f"(no CWRU folder at the default {directory}; `faultgen cwru download` fetches it, "
+                              "FAULTGEN_CWRU_DIR names another)")
         result = evaluate_cwru(args.model, directory, channel=channel, stride=args.stride, records=records,
                                **extra)
         title = f"{args.model} on CWRU records in {directory}" + (f" (channel {channel})" if channel else "")

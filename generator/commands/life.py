@@ -222,6 +222,6 @@ def train_rul(args: argparse.Namespace) -> int:
                                                         f"accuracy {h['train_accuracy']:.4f}", flush=True))
     ckpt = model.train(args.data, args.out, opts, progress=progress)
     print(f"wrote {args.out}: RUL model on {ckpt['lives']} simulated lives ({ckpt['snapshots']} snapshots, "
-          f"{len(ckpt['data'])} files), {ckpt['n_inputs']} inputs, final training PHM 2012 accuracy "
+          f"{len(ckpt['data'])} file{'s' * (len(ckpt['data']) != 1)}), {ckpt['n_inputs']} inputs, final training PHM 2012 accuracy "
           f"{ckpt['history'][-1]['train_accuracy']:.4f}, lives config {ckpt['lives_config_sha256'][:12]}")
     return 0

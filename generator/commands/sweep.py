@@ -55,24 +55,30 @@ def run(args: argparse.Namespace) -> int:
 
         pl = plan(spec)
         mb = pl.n_records * 2 * pl.length * 4 / 1e6
-        per_type = ", ".join(f"{k} {n}" for k, n in pl.counts("fault.type").items())
-        print(f"{args.config}: {pl.n_records} records ({per_type}) in {pl.n_shards} shards of {spec.shard_size}; "
+        per_type = ", ".join(f"{'normal' if k == 'none' else k} {n}" for k, n in pl.counts("fault.type").items())
+        print(f"{args.config}: {_n(pl.n_records, 'record')} ({per_type}) in {_n(pl.n_shards, 'shard')} of "
+              f"{spec.shard_size}; "
               f"{pl.length} samples at {pl.fs_hz:g} Hz; about {mb:.3g} MB; {len(pl.skipped)} points skipped; "
               f"would write {out}")
         return 0
     res = run_sweep(spec, out, jobs=args.jobs, backend=backend, scheduler=args.scheduler,
                     overwrite=args.overwrite, on_error=args.on_error, progress=not args.quiet)
     if not args.quiet and res.complete and not res.shards_this_run and res.resumed_from == res.n_shards:
-        print(f"{out}: complete already, nothing to do: {res.n_records} of {res.n_planned} records in "
-              f"{res.shards_done} shards, each matching its sha256 in {out / 'manifest.json'} ({res.n_failed} failed, "
+        print(f"{out}: complete already, nothing to do: {res.n_records} of {_n(res.n_planned, 'record')} in "
+              f"{_n(res.shards_done, 'shard')}, each matching its sha256 in {out / 'manifest.json'} ({res.n_failed} failed, "
               f"{res.n_skipped} points skipped); {res.wall_s:.1f} s")
     elif not args.quiet:
-        resumed = f", resumed with {res.resumed_from} shards done" if res.resumed_from else ""
-        print(f"{out}: {res.n_records} of {res.n_planned} records in {res.shards_done} of {res.n_shards} "
-              f"shards ({res.n_failed} failed, {res.n_skipped} points skipped{resumed}); "
+        resumed = f", resumed with {_n(res.resumed_from, 'shard')} done" if res.resumed_from else ""
+        print(f"{out}: {res.n_records} of {_n(res.n_planned, 'record')} in {res.shards_done} of "
+              f"{_n(res.n_shards, 'shard')} ({res.n_failed} failed, {res.n_skipped} points skipped{resumed}); "
               f"{res.wall_s:.1f} s, simulation {res.sim_s:.1f} s, writing {res.write_s:.2f} s")
     if res.n_failed:
         print(f"faultgen: {res.n_failed} record(s) failed; reasons in {out / 'manifest.json'}", file=sys.stderr)
     if not res.complete:
         print("faultgen: the sweep stopped before the end; rerun the same command to resume", file=sys.stderr)
     return 1 if res.n_failed or not res.complete else 0
+
+
+def _n(count: int, noun: str) -> str:
+    """``1 shard``, ``2 shards``."""
+    return f"{count} {noun}{'s' * (count != 1)}"

@@ -110,8 +110,13 @@ def run(args: argparse.Namespace) -> int:
 
     # each corpus opened once as a snapshot: shards checked against the manifest's sha256 (unless --no-verify),
     # an unfinished sweep refused on that same manifest (unless --allow-incomplete)
+    _refuse_lives(args.data)
     corpus = Corpus(args.data, verify=not args.no_verify, allow_incomplete=args.allow_incomplete,
                     duplicates="drop" if args.drop_duplicates else "error")
+    shortest = min(((int(min(s.lengths)), s.name) for s in corpus.sources if len(s.lengths)), default=None)
+    if shortest is not None and shortest[0] < cfg.window:
+        raise ConfigError(f"{shortest[1]}: records of {shortest[0]} samples are shorter than the {cfg.window}-sample "
+                          f"window (window {cfg.window}: give at most {shortest[0]}, or a corpus of longer records)")
     warn_short_window(corpus, cfg)  # the window rule of faultgen init: one line when the window is too short
     ckpt = train(corpus, args.out, cfg, progress=not args.quiet)
     last = ckpt["history"][-1]
@@ -120,6 +125,28 @@ def run(args: argparse.Namespace) -> int:
           f"accuracy {last['accuracy']:.3f}" + (f", validation {last['val_accuracy']:.3f}" if "val_accuracy" in last
                                                  else "") + f", config {ckpt['config_sha256'][:12]}")
     return 0
+
+
+def _refuse_lives(paths) -> None:
+    """``--data`` naming simulated lives (``faultgen life simulate``): one line pointing to ``--task rul``."""
+    from pathlib import Path
+
+    import h5py
+
+    from ..errors import ConfigError
+    from ..life.trajectory import FILE_TYPE as LIVES
+
+    for p in map(Path, paths or []):
+        first = [p] if p.is_file() else sorted(p.glob("*.h5"))[:1] if p.is_dir() else []
+        for f in first:
+            try:
+                with h5py.File(f, "r") as h:
+                    kind = h.attrs.get("file_type")
+            except OSError:
+                continue  # not HDF5: the corpus reader names it
+            if kind == LIVES:
+                raise ConfigError(f"{p}: simulated lives (faultgen life simulate), not fault records: a RUL model "
+                                  "trains on them with --task rul (the fault classifier, on a corpus of faultgen sweep)")
 
 
 def _finetune(args: argparse.Namespace, flags: dict) -> int:

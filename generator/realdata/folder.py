@@ -228,6 +228,12 @@ def index_folder(directory: str | Path, patterns: Sequence[str], labels: Sequenc
         fields = {k: v for k, v in m.groupdict().items()}
         raw = fields.get("label")
         if raw is None:
+            import difflib
+
+            close = difflib.get_close_matches("label", list(fields), n=1, cutoff=0.6)
+            if close:  # a misspelt {label}: any other name is an extra column, so say which field it was
+                raise ConfigError(f"--pattern {pattern}: {{{close[0]}}} is an extra column, not the label (did you "
+                                  "mean {label}?)")
             raise ConfigError(f"{where}: --pattern {pattern} gives no label (a {{label}} field, or a literal one "
                               "as {label:healthy})")
         label = label_map.get(raw, raw)
