@@ -113,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
     _refuse_lives(args.data)
     corpus = Corpus(args.data, verify=not args.no_verify, allow_incomplete=args.allow_incomplete,
                     duplicates="drop" if args.drop_duplicates else "error")
-    shortest = min(((int(min(s.lengths)), s.name) for s in corpus.sources if len(s.lengths)), default=None)
+    shortest = min(((int(min(s.lengths)), s.name) for s in corpus.sources  # an index names its rows itself
+                    if len(s.lengths) and not str(s.name).lower().endswith(".csv")), default=None)
     if shortest is not None and shortest[0] < cfg.window:
         raise ConfigError(f"{shortest[1]}: records of {shortest[0]} samples are shorter than the {cfg.window}-sample "
                           f"window (window {cfg.window}: give at most {shortest[0]}, or a corpus of longer records)")

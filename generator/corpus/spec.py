@@ -531,6 +531,9 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
     starting with the file name."""
     path = Path(path)
     doc = read_toml(path)
+    overrides = list(overrides)
+    for text in overrides:  # a --set's own mistake (a key misspelt, no '='), not blamed on the file
+        parse_override(text, extra_keys=OVERRIDABLE_TOP)
     try:
         spec = dataclasses.replace(parse_spec(apply_overrides(doc, overrides), default_name=path.stem),
                                    source=str(path))
@@ -540,8 +543,6 @@ def load_spec(path: str | Path, overrides: Iterable[str] = ()) -> SweepSpec:
                 warn(derived)
         return spec
     except ConfigError as exc:
-        if str(exc).startswith("--set "):  # a --set's own mistake: the file is not to blame
-            raise
         raise ConfigError(f"{path}: {exc}") from None
 
 
