@@ -33,11 +33,12 @@ import csv
 import io
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence, TextIO
 
-from ..errors import ConfigError
+from ..errors import ConfigError, warn
 from .checks import check_row
 
 COLUMNS = ("path", "label", "fs_hz", "speed_rpm", "variable", "channel", "scale", "group", "bearing")
@@ -306,6 +307,31 @@ def combined(first: RecordIndex, second: RecordIndex) -> RecordIndex:
     return out
 
 
+def appended_text(earlier: str | Path, index: RecordIndex) -> str:
+    """The text of the index file ``earlier`` with the rows of ``index`` after its own, which are kept byte for
+    byte (their cells as written, ``050`` stays ``050``; its header, line ends and any byte-order mark too): the
+    new rows in its header's columns, paths relative to its folder.  A column the new rows fill that its header
+    lacks is a ConfigError naming it."""
+    earlier = Path(earlier)
+    text = earlier.read_bytes().decode("utf-8")  # not read_text: its newline translation would turn CRLF to LF
+    header = [h.strip() for h in next(csv.reader(io.StringIO(text.lstrip("\ufeff"))), [])]
+    rows = rebase(absolute_rows(index), earlier.resolve().parent)
+    for r in rows:
+        for name, value in r.cells().items():
+            if name not in header and value is not None and not (name == "scale" and value == 1.0):
+                raise ConfigError(f"--append: {earlier} has no {name!r} column, which the new rows fill "
+                                  f"({r.where or r.path}): write a new index, or append rows of its columns")
+    newline = "\r\n" if "\r\n" in text else "\n"
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator=newline)
+    for r in rows:
+        cells = r.cells()
+        w.writerow(["" if cells.get(k) is None else _cell(cells.get(k)) for k in header])
+    if text and not text.endswith(("\n", "\r")):
+        text += newline
+    return text + buf.getvalue()
+
+
 def index_text(index: RecordIndex, folder: str | Path | None = None) -> str:
     """The CSV text of ``index``: paths relative to ``folder`` (None: absolute)."""
     rows = absolute_rows(index)
@@ -357,6 +383,11 @@ def resolve_bearing(spec: str | None, base: Path, where: str = ""):
                               "give bearing.preset or the bearing's dimensions")
         else:
             doc = {"bearing": doc["bearing"]}
-        return from_config(build(doc))
+        with warnings.catch_warnings(record=True) as said:  # a derived dimension is said naming the file
+            warnings.simplefilter("always")
+            bearing = from_config(build(doc))
+        for w in said:
+            warn(f"bearing file {spec}: {w.message}")  # once per file, not per row naming it
+        return bearing
     except ConfigError as exc:
         raise ConfigError(f"{where}: bearing file {spec}: {exc}") from None
