@@ -191,6 +191,23 @@ def test_init_refuses_in_one_line(tmp_path, monkeypatch, capsys):
     assert not Path("m.toml").exists()
 
 
+def test_init_keeps_the_files_one_may_have_edited_unless_told(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    index = write_noise_rig(tmp_path / "rig", [("normal", 600, 51200.0), ("inner_race", 1500, 51200.0)], seconds=4)
+    args = ["init", "--index", str(index), "--out", "m.toml", "--bearing", "cwru-6205-2rs"]
+    assert main(args) == 0
+    capsys.readouterr()
+    Path("m.train.toml").write_text(Path("m.train.toml").read_text() + "# my edit\n")
+    edited = {p: Path(p).read_bytes() for p in ("m.toml", "m.train.toml")}
+    err = one_line_error(capsys, args)
+    assert err.strip() == "faultgen: error: --out m.toml: exists (it may hold your edits); --overwrite replaces it"
+    Path("m.toml").unlink()
+    assert "--train-out m.train.toml: exists" in one_line_error(capsys, args)
+    assert not Path("m.toml").exists() and Path("m.train.toml").read_bytes() == edited["m.train.toml"]
+    assert main(args + ["--overwrite"]) == 0
+    assert Path("m.toml").read_bytes() == edited["m.toml"] and b"# my edit" not in Path("m.train.toml").read_bytes()
+
+
 def test_train_warns_about_a_window_that_breaks_the_rule(tmp_path, capsys):
     corpus = write_toy_corpus(tmp_path / "c", n_per_class=1, length=4096 * 3, fs_hz=51200.0, speeds_rpm=(600.0,))
     (tmp_path / "t.toml").write_text("[train]\nepochs = 1\nmembers = 1\nwindows_per_record = 1\n")
