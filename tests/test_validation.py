@@ -206,3 +206,8 @@ def test_command_line_counts_are_refused_in_the_same_sentence(argv, tmp_path, mo
     err = capsys.readouterr().err.strip()
     assert err == f"faultgen: error: {argv[-2]} 0: must be an integer >= 1"
     assert not (tmp_path / "L").exists() and not (tmp_path / "A.pt").exists()
+
+
+def test_a_life_s_severe_stage_needs_a_spall():
+    with pytest.raises(ConfigError, match=r"^life.severe_spall_mm = -1: must be a number > 0 mm$"):
+        tj.load_spec(Path(__file__).resolve().parents[1] / "configs" / "pronostia.toml", {"life.severe_spall_mm": -1})

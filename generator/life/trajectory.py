@@ -171,7 +171,7 @@ LIFE_TABLE = Table("life", "[life] key", (
            "fault.type)", range_note="distinct ones of 'outer_race', 'inner_race', 'ball' joined by '+' (a life "
            "needs a defect to grow)", valid=_life_fault_type),
     Option("life.severe_spall_mm", "float", _LIFE_DEFAULTS["severe_spall_mm"], "mm", "health stage 2 (severe) "
-           "from this spall length"),
+           "from this spall length", low=0, low_open=True),
     Option("life.quantum_g", "float", _LIFE_DEFAULTS["quantum_g"], "g", "the snapshots are rounded to this step "
            "(0 or less: not rounded)"),
     Option("life.clip_g", "float", _LIFE_DEFAULTS["clip_g"], "g", "the snapshots are clipped at +-this (0 or "
