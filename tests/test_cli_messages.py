@@ -77,6 +77,7 @@ def test_sweep_dry_run_says_normal_and_counts_one_shard_in_the_singular(capsys, 
 
 def test_evaluate_with_no_records_says_to_give_an_index(capsys, monkeypatch, tmp_path):
     monkeypatch.setenv("FAULTGEN_CWRU_DIR", str(tmp_path / "none"))
+    (tmp_path / "m.pt").write_bytes(b"")  # a model file there: the records are what is missing
     got = one_error(capsys, ["evaluate", "--model", str(tmp_path / "m.pt")])
     assert got.startswith("give the records to evaluate on: --index INDEX.csv (your own records) or --cwru DIR")
 

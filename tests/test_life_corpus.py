@@ -174,7 +174,7 @@ def test_train_reads_a_corpus_folder_as_its_shards(reference):
 def test_refusals_write_nothing(reference, spec, tmp_path):
     out = tmp_path / "new"
     bad = _cli("life", "simulate", str(CONFIG), "--out", str(out), "--lives", "2", "--set", "bearing.nope=1", *SETS)
-    assert bad.returncode == 2 and "bearing.nope: unknown key" in bad.stderr and not out.exists()
+    assert bad.returncode == 2 and "--set bearing.nope=1: unknown key" in bad.stderr and not out.exists()
     with pytest.raises(ConfigError, match="holds a corpus of a different config"):
         corpus.simulate_corpus(spec, reference, LIVES + 1, lives_per_shard=PER_SHARD, resume=True)
     with pytest.raises(ConfigError, match="--lives-per-shard 0: must be an integer >= 1"):
@@ -312,11 +312,12 @@ def test_a_damaged_shard_given_directly_or_copied_out_is_one_line_naming_it(refe
     shutil.copy(shard, single)
     with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file of simulated lives: cannot "
                                           r"read signal\[\d+:\d+\] \(.*filter returned failure"):
-        model.training_inputs([single], model.RulOptions(samples_per_life=4))
+        model.training_inputs([single], model.RulOptions(samples_per_life=4, vibration=True))  # reads the signal
     for read in (tj.read_lives, tj.runs_from_file, corpus.read_runs):
         with pytest.raises(ConfigError, match=rf"^{single}: a damaged or unreadable file of simulated lives"):
             read(single)
-    train = _cli("train", "--task", "rul", "--data", str(single), "--out", str(tmp_path / "m.pt"), "--quiet")
+    train = _cli("train", "--task", "rul", "--data", str(single), "--out", str(tmp_path / "m.pt"), "--quiet",
+                 "--set", "vibration=true")
     assert train.returncode == 2 and train.stderr.startswith(f"faultgen: error: {single}: a damaged")
     assert len(train.stderr.strip().splitlines()) == 1 and not (tmp_path / "m.pt").exists()
 

@@ -136,7 +136,7 @@ def test_train_command(tmp_path, capsys, lives_file):
     assert torch.load(out, weights_only=True)["options"]["seed"] == 3
     for argv, message in ((("--data", str(tmp_path / "none.h5")), "no such file"),
                           (("--data", str(lives_file), "--epochs", "3"), "--epochs: an option of the fault classifier"),
-                          (("--data", str(lives_file), "--set", "nope=1"), "nope: unknown RUL option ("),
+                          (("--data", str(lives_file), "--set", "nope=1"), "--set nope=1: unknown RUL option ("),
                           ((), "--data LIVES.h5 is required")):
         code, text, err = _cli(capsys, "train", "--task", "rul", "--out", str(tmp_path / "n.pt"), *argv)
         assert code == 2 and err.count("\n") == 1 and message in err, err
@@ -167,7 +167,7 @@ def test_life_commands(tmp_path, capsys):
                           (("simulate", str(tmp_path / "no.toml"), "--lives", "1", "--out", str(tmp_path / "a.h5")),
                            "no such config file"),
                           (("simulate", str(CONFIG), "--lives", "1", "--out", str(tmp_path / "a.h5"), "--set",
-                            "life.nope=1"), "life.nope: unknown [life] key"),
+                            "life.nope=1"), "--set life.nope=1: unknown [life] key"),
                           (("likeness", "--sim", str(tmp_path / "none.h5"), "--runs", str(runs_dir)), "no such file"),
                           (("likeness", "--sim", str(out), "--runs", str(tmp_path / "empty")), "not a folder of runs")):
         code, text, err = _cli(capsys, "life", *argv)

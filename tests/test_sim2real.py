@@ -191,7 +191,8 @@ def test_faultgen_train_runs_the_sim2real_recipe_by_default(tiny_corpus, tmp_pat
     bad = tmp_path / "bad.pt"
     assert main(["train", "--data", str(tiny_corpus), "--out", str(bad), "--quiet", "--window", "8192"]) == 2
     err = capsys.readouterr().err
-    assert err == "faultgen: error: records of 6000 samples are shorter than the 8192-sample window\n"
+    assert err == (f"faultgen: error: {tiny_corpus / 'shard-00000.h5'}: records of 6000 samples are shorter than the "
+                   "8192-sample window (window 8192: give at most 6000, or a corpus of longer records)\n")
     assert not bad.exists()
 
 

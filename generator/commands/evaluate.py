@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from ..validation import refuse
 
@@ -115,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         directory = args.cwru or default_dir()
         if not args.cwru and not directory.is_dir():  # neither source given: say how to give one
+            if not os.path.isfile(args.model):  # the model file is the first thing a user hears of
+                raise ConfigError(f"{args.model}: model file not found")
             raise ConfigError(f"give the records to evaluate on: --index INDEX.csv (your own records) or --cwru DIR "
                               f"(no CWRU folder at the default {directory}; `faultgen cwru download` fetches it, "
                               "FAULTGEN_CWRU_DIR names another)")
