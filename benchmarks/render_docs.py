@@ -66,6 +66,7 @@ COMMANDS = {
                  "--model RUL.pt --runs RUNS --json RUL_ROWS.json"),
     "rul_vibration.json": ("python -m benchmarks.results docs/results/rul_vibration.json -- benchmarks/rul_pronostia.py "
                            "--model RUL_VIBRATION.pt --runs RUNS --json RUL_ROWS.json"),
+    "rul_lobo.json": "python benchmarks/rul_lobo.py --data LIVES --runs RUNS --json docs/results/rul_lobo.json",
     "life_cost.json": "python benchmarks/bench_life.py --lives 4 --json docs/results/life_cost.json",
     "life_likeness.json": ("python -m benchmarks.results docs/results/life_likeness.json -- benchmarks/life_likeness.py "
                            "--lives 6 --runs RUNS --plot docs/figures/life_likeness.png"),
@@ -680,6 +681,35 @@ LIFE_COST = [  # figure, what
 ]
 
 
+def section_rul_lobo(results: Path) -> list[str]:
+    doc = load(results, "rul_lobo.json")
+    parts = ["## The RUL model, one bearing left out\n",
+             "The life law of `configs/pronostia.toml` is fitted to the six real lives, so the default model has "
+             "seen the lives it is scored on.  `benchmarks/rul_lobo.py` refits the law on five runs, relabels the "
+             "simulated lives to it (each keeps its normal draw, its condition and its simulated propagation), "
+             "retrains the model with its defaults and scores the sixth run's cuts, for each run; beside it, the "
+             "bars tuned on the five runs and scored on the sixth, in the same run.\n"]
+    if doc is None:
+        return parts + [missing("rul_lobo.json")]
+    f = figures_of(doc)
+    runs_ = sorted({k.split(".", 1)[0] for k in f if k.endswith(".lobo_phm2012_score")})
+    parts.append(table(["run", "left out: PHM 2012 score", "law fitted on all six: PHM 2012 score"],
+                       [[r, fmt(f.get(f"{r}.lobo_phm2012_score"), 4), fmt(f.get(f"{r}.relabelled_all_six_phm2012_score"), 4)]
+                        for r in runs_]))
+    rows = [["the model, one bearing left out", f"**{fmt(f.get('lobo_phm2012_score'), 4)}**", fmt(f.get("lobo_mape"), 2)],
+            ["the model, law fitted on all six", fmt(f.get("relabelled_all_six_phm2012_score"), 4), ""],
+            ["best constant, tuned on five runs", fmt(f.get("best_constant_lobo_phm2012_score"), 4), ""],
+            ["best RUL = k x age, tuned on five runs", fmt(f.get("best_proportional_lobo_phm2012_score"), 4), ""]]
+    parts.append(table(["predictor", "PHM 2012 score (54 cuts)", "MAPE (%)"], rows))
+    lobo, c, k = (f.get(n) for n in ("lobo_phm2012_score", "best_constant_lobo_phm2012_score",
+                                     "best_proportional_lobo_phm2012_score"))
+    if None not in (lobo, c, k):
+        parts.append(f"Left out, the model {'beats' if lobo > max(c, k) else 'does not beat'} both bars left out; "
+                     "the bar of the issue, the best constant tuned on the answers of all six, is in the table above.\n")
+    parts.append(provenance(doc, "rul_lobo.json"))
+    return parts
+
+
 def section_life_cost(results: Path) -> list[str]:
     doc = load(results, "life_cost.json")
     parts = ["## Cost of a simulated life\n",
@@ -735,7 +765,8 @@ def page_prognostics(results: Path) -> str:
              "The figures of [prognostics](../prognostics.md): the six real run-to-failure lives of the IEEE PHM "
              "2012 learning set, the bars a model must clear, the RUL model, and the cost and likeness of "
              "simulated lives.\n"]
-    for section in (section_real_lives, section_bars, section_rul, section_life_cost, section_life_likeness):
+    for section in (section_real_lives, section_bars, section_rul, section_rul_lobo, section_life_cost,
+                    section_life_likeness):
         parts += section(results)
     return "\n".join(parts)
 
@@ -880,7 +911,8 @@ PAGE_LIST = [
     ("cost.md", "Cost", ["cost.json", "sweep.json", "dataloader.json"], page_cost),
     ("predictions.md", "Predictions on the CWRU records", ["predictions.json"], page_predictions),
     ("prognostics.md", "Prognostics on the PRONOSTIA runs",
-     ["life_real.json", "rul.json", "rul_vibration.json", "life_cost.json", "life_likeness.json"], page_prognostics),
+     ["life_real.json", "rul.json", "rul_vibration.json", "rul_lobo.json", "life_cost.json", "life_likeness.json"],
+     page_prognostics),
     ("integrity.md", "Integrity: what the checks cost", ["integrity.json"], page_integrity),
     ("own-machine.md", "Your own machine, on three rigs", [f"own_machine_{r}.json" for r in RIGS], page_own_machine),
 ]
