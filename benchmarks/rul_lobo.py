@@ -76,7 +76,8 @@ def read_lives(paths) -> SimLives:
     first = None
     for p in data_files(paths):
         if not Path(p).is_file():
-            raise ConfigError(f"--data {p}: no such file (a file or folder of simulated lives, `faultgen life simulate`)")
+            raise ConfigError(f"--data {p}: no such file (a file or folder of simulated lives, "
+                              "`faultgen life simulate`)")
         d = tj.read_lives(p, signals=False)
         key = (d["fs_hz"], d["interval_s"], d["spec"]["degradation"])
         if first is None:
@@ -147,7 +148,7 @@ def training_set(lives: SimLives, life_s: np.ndarray, opts) -> dict:
     step = lives.interval_s
     xs, ys, ws = [], [], []
     for j, l10, life in zip(lives.index, lives.l10_s, life_s):
-        n = int(round(life / step))
+        n = int(np.rint(life / step))
         t = np.arange(n) * step
         rng = np.random.default_rng([int(opts.seed), int(j)])
         take = np.sort(rng.choice(n, size=min(int(opts.samples_per_life), n), replace=False))

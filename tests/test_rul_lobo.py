@@ -105,7 +105,8 @@ def test_the_benchmark_prints_every_figure_and_scores_a_held_out_run_as_recomput
     med, sig = math.exp(np.mean(x)), float(np.std(x))
     assert float(fig["Bearing2_1.lobo_law_median_l10"]) == pytest.approx(med, abs=1e-4)
     a1_half = 0.95 * (math.log(2.0) / math.log(1 / 0.9)) ** (2 / 3) + 0.05
-    med0, sig0 = data["spec"].degradation.initiation_life_factor * a1_half, data["spec"].degradation.initiation_log_sigma
+    deg = data["spec"].degradation
+    med0, sig0 = deg.initiation_life_factor * a1_half, deg.initiation_log_sigma
     ln_life = []
     for speed, load, init, life in data["truth"]:
         z = (math.log(init / l10(speed, load)) - math.log(med0)) / sig0
