@@ -29,8 +29,6 @@ the vibration: a model that reads the vibration (``vibration = true``) cannot be
 refused.  Prints name=value lines; --json writes them with the commit, date and machine (benchmarks/results.py).
 """
 
-from __future__ import annotations
-
 import argparse
 import math
 import sys

@@ -10,7 +10,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,6 @@ SAMPLES = 16
 def _bench():
     spec = importlib.util.spec_from_file_location("rul_lobo", ROOT / "benchmarks" / "rul_lobo.py")
     mod = importlib.util.module_from_spec(spec)
-    sys.modules["rul_lobo"] = mod  # its dataclass looks its module up
     spec.loader.exec_module(mod)
     return mod
 
