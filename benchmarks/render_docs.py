@@ -704,8 +704,12 @@ def section_rul_lobo(results: Path) -> list[str]:
     lobo, c, k = (f.get(n) for n in ("lobo_phm2012_score", "best_constant_lobo_phm2012_score",
                                      "best_proportional_lobo_phm2012_score"))
     if None not in (lobo, c, k):
-        parts.append(f"Left out, the model {'beats' if lobo > max(c, k) else 'does not beat'} both bars left out; "
-                     "the bar of the issue, the best constant tuned on the answers of all six, is in the table above.\n")
+        answers = (load(results, "rul.json") or {}).get("best_constant_phm2012_score")
+        line = f"Left out, the model {'beats' if lobo > max(c, k) else 'does not beat'} both bars left out"
+        if answers is not None:
+            line += (f"; it {'beats' if lobo > answers else 'does not beat'} the best constant tuned on the answers "
+                     f"of all six runs ({fmt(answers, 4)}, the section above)")
+        parts.append(line + ".\n")
     parts.append(provenance(doc, "rul_lobo.json"))
     return parts
 
