@@ -483,8 +483,10 @@ def page_predictions(results: Path) -> str:
     for label, key in (("equal-mass, monotone sweep (`ece`)", "ece"), ("10 equal-width bins", "ece_equal_width_10")):
         if key in f:
             rows.append([label, fmt(f.get(key), 4), fmt(f.get(f"{key}_1772_1750"), 4),
-                         fmt(f.get(f"{key}_uncalibrated"), 4), fmt(f.get(f"{key}_if_calibrated_mean"), 4)])
-    parts.append(table(["estimator", "the 46 records", "the 30 at 1772 and 1750 rpm", "temperature 1 (baseline)",
+                         fmt(f.get(f"{key}_uncalibrated"), 4), fmt(f.get(f"{key}_temperature_2"), 4),
+                         fmt(f.get(f"{key}_if_calibrated_mean"), 4)])
+    parts.append(table(["estimator", "the 46 records", "the 30 at 1772 and 1750 rpm", "temperature 1 (untempered)",
+                        "temperature 2 (the earlier default)",
                         "a calibrated model, same probabilities (the sampling floor)"], rows))
     if "ece_windows" in f:
         parts.append(f"Over windows (`ece_windows=`): {fmt(f['ece_windows'], 4)}.\n")
