@@ -310,6 +310,82 @@ def announce_compile(cfg, progress: bool = True) -> None:
         print(f"faultgen: {note}", file=sys.stderr, flush=True)
 
 
+@dataclass
+class DriveResult:
+    """What :func:`drive_shards` did: the shards published this run, whether every planned one is listed."""
+
+    shards_this_run: int = 0
+    complete: bool = False
+
+
+def drive_shards(out: Path, book: manifest.ManifestLedger, old: dict | None, adopted, pending: list[int], tasks,
+                 open_workers, created: list[Path], session, disk_full, n_shards: int,
+                 manifest_interval_s: float = 0.0) -> DriveResult:
+    """Run the shard ``tasks`` (those of ``pending``) on workers and keep ``out``'s manifest: the driver of
+    a corpus of records (:func:`run_sweep`) and of lives (:mod:`generator.life.corpus`).
+
+    The workers start first (``open_workers()``: a context of :func:`~generator.corpus.backends.workers`);
+    until they run nothing is written and a failure removes the folders this run ``created``.  Then the
+    warnings ``adopted`` from the ledger are said, the folder is prepared (:func:`prepare_folder`) and each
+    result is listed in ``book``; ``session(map_tasks)`` is a context yielding the caller's per-result
+    callback (progress, timings).  A result not published (``--on-error fail``) stops the run.  The manifest
+    is rewritten at most every ``manifest_interval_s`` (0: after each shard).  Whatever ends the loop (the
+    last shard, a stop, Ctrl-C, a full disk), the workers' published shards are listed or removed
+    (:func:`_reconcile`) and the last manifest written; a full disk is ``disk_full()``."""
+    done = DriveResult()
+    stopped = ended = begun = False  # begun: the workers run and the first manifest is written
+    harvest = None
+    with _StopSignals() as signals:
+        stack = ExitStack()
+        try:  # the workers first (a Dask scheduler that cannot be reached): until they run, nothing is written
+            map_tasks = stack.enter_context(open_workers())
+        except BaseException:
+            remove_empty(created)  # the folders this run made, still empty
+            raise
+        for w in adopted:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        try:
+            with stack:
+                prepare_folder(out, book, old, bool(pending))
+                begun = True
+                harvest = getattr(map_tasks, "harvest", None)
+                with session(map_tasks) as each:
+                    last_write = time.monotonic()
+                    for res in map_tasks(tasks) if pending else ():
+                        book.add(res)
+                        each(res)
+                        if not res["published"]:
+                            stopped = True  # --on-error fail
+                            break
+                        done.shards_this_run += 1
+                        if done.shards_this_run == 1 and hooked("shard"):  # a test holds the run here
+                            book.write(complete=False)
+                            last_write = time.monotonic()
+                            hook("shard")
+                        if time.monotonic() - last_write >= manifest_interval_s:
+                            book.write(complete=False)
+                            last_write = time.monotonic()
+                    ended = True
+        except OSError as exc:  # a shard (in a worker) or the manifest (here) did not fit on the disk
+            if isinstance(exc, DiskFullError) or is_disk_full(exc):
+                raise disk_full() from None
+            raise
+        finally:
+            # the workers are stopped: what they published is listed or removed, then the last manifest
+            signals.hold()
+            if begun:
+                done.shards_this_run += _reconcile(out, book, harvest)
+                done.complete = not stopped and len(book.shards) == n_shards
+                try:
+                    book.write(complete=done.complete)  # last, and atomically
+                except OSError as exc:
+                    if not is_disk_full(exc):
+                        raise
+                    if ended:  # else an exception is on its way; the manifest on disk stays the last one written
+                        raise disk_full() from None
+    return done
+
+
 def _run(spec, pl, out, sha, cfg_json, jobs, backend, scheduler, overwrite, on_error, progress,
          manifest_interval_s, created, t_start) -> SweepResult:
     with _dir_lock(out):
@@ -320,11 +396,35 @@ def _run(spec, pl, out, sha, cfg_json, jobs, backend, scheduler, overwrite, on_e
             result = SweepResult(out, pl.n_records, 0, 0, len(pl.skipped), pl.n_shards, 0,
                                  resumed_from=book.adopt(old) if old else 0)  # every listed shard's sha256 checked
         pending = [i for i in range(pl.n_shards) if i not in book.shards]
-        live: dict[str, Any] = {}  # the progress bar and counts, once they exist (see _refresh)
+        live: dict[str, Any] = {}  # the progress bar, counts and the workers, once they exist (see _refresh)
 
         def tick():
             if "bar" in live:
+                _refresh(live, live["map"].progress())
+
+        @contextmanager
+        def session(map_tasks):
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=pl.n_records,
+                       initial=pl.n_records - sum(pl.shard_range(i)[1] - pl.shard_range(i)[0] for i in pending),
+                       unit="rec", desc=spec.name, disable=not progress, dynamic_ncols=True, file=sys.stderr)
+            live.update(bar=bar, base=bar.n, shards=0, map=map_tasks)
+
+            def each(res):
+                result.sim_s += res["sim_s"]
+                result.write_s += res["write_s"]
+                result.startup_s += res["startup_s"]
+                live["shards"] += res["record_stop"] - res["record_start"]
                 _refresh(live, map_tasks.progress())
+                if book.failed:
+                    bar.set_postfix(failed=len(book.failed), refresh=False)
+
+            try:
+                yield each
+            finally:
+                result.startup_s += getattr(map_tasks, "warmup_s", 0.0)
+                bar.close()
 
         def disk_full() -> DiskFullError:
             return DiskFullError(f"{out}: no space left on device after {len(book.shards)} of {pl.n_shards} "
@@ -333,74 +433,12 @@ def _run(spec, pl, out, sha, cfg_json, jobs, backend, scheduler, overwrite, on_e
         tasks = (ShardTask(str(out.resolve()), i, *pl.shard_range(i),
                            tuple(pl.record_config(r) for r in range(*pl.shard_range(i))),
                            cfg_json, on_error) for i in pending)
-        stopped = False
-        ended = False  # the loop ended without an exception
-        begun = False  # the workers run and the first manifest is written: from now on the last one is written
-        harvest = None
-        with _StopSignals() as signals:
-            stack = ExitStack()
-            try:  # the workers first (a Dask scheduler that cannot be reached): until they run, nothing is written
-                map_tasks = stack.enter_context(  # no more workers than shards to do (each a process to start)
-                    workers(min(jobs, len(pending)) or 1, backend if pending else "loky", scheduler, tick))
-            except BaseException:
-                remove_empty(created)  # the folders this run made, still empty
-                raise
-            for w in adopted:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-            try:
-                with stack:
-                    prepare_folder(out, book, old, bool(pending))
-                    begun = True
-                    harvest = getattr(map_tasks, "harvest", None)
-                    from tqdm.auto import tqdm
-
-                    bar = tqdm(total=pl.n_records,
-                               initial=pl.n_records - sum(pl.shard_range(i)[1] - pl.shard_range(i)[0] for i in pending),
-                               unit="rec", desc=spec.name, disable=not progress, dynamic_ncols=True, file=sys.stderr)
-                    live.update(bar=bar, base=bar.n, shards=0)
-                    last_write = time.monotonic()
-                    try:
-                        for res in map_tasks(tasks) if pending else ():
-                            result.sim_s += res["sim_s"]
-                            result.write_s += res["write_s"]
-                            result.startup_s += res["startup_s"]
-                            book.add(res)
-                            live["shards"] += res["record_stop"] - res["record_start"]
-                            _refresh(live, map_tasks.progress())
-                            if book.failed:
-                                bar.set_postfix(failed=len(book.failed), refresh=False)
-                            if not res["published"]:
-                                stopped = True  # --on-error fail
-                                break
-                            result.shards_this_run += 1
-                            if result.shards_this_run == 1 and hooked("shard"):  # a test holds the sweep here
-                                book.write(complete=False)
-                                last_write = time.monotonic()
-                                hook("shard")
-                            if time.monotonic() - last_write >= manifest_interval_s:
-                                book.write(complete=False)
-                                last_write = time.monotonic()
-                        ended = True
-                    finally:
-                        result.startup_s += getattr(map_tasks, "warmup_s", 0.0)
-                        bar.close()
-            except OSError as exc:  # a shard (in a worker) or the manifest (here) did not fit on the disk
-                if isinstance(exc, DiskFullError) or is_disk_full(exc):
-                    raise disk_full() from None
-                raise
-            finally:
-                # the workers are stopped: what they published is listed or removed, then the last manifest
-                signals.hold()
-                if begun:
-                    result.shards_this_run += _reconcile(out, book, harvest)
-                    result.complete = not stopped and len(book.shards) == pl.n_shards
-                    try:
-                        book.write(complete=result.complete)  # last, and atomically
-                    except OSError as exc:
-                        if not is_disk_full(exc):
-                            raise
-                        if ended:  # else an exception is on its way; the manifest on disk stays the last one written
-                            raise disk_full() from None
+        done = drive_shards(out, book, old, adopted, pending, tasks,
+                            # no more workers than shards to do (each a process to start)
+                            lambda: workers(min(jobs, len(pending)) or 1, backend if pending else "loky", scheduler,
+                                            tick),
+                            created, session, disk_full, pl.n_shards, manifest_interval_s)
+        result.shards_this_run, result.complete = done.shards_this_run, done.complete
     result.shards_done = len(book.shards)
     result.n_records = book.n_records
     result.n_failed = len(book.failed)

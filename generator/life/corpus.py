@@ -31,7 +31,7 @@ from __future__ import annotations
 import sys
 import warnings
 from collections.abc import Sequence
-from contextlib import ExitStack
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -189,7 +189,7 @@ def simulate_corpus(spec: LifeSpec, out_dir: str | Path, lives: int, *, first: i
 
 
 def _run(spec, out, ranges, header, old, jobs, backend, workers, version, created, progress) -> CorpusResult:
-    from ..corpus.run import _reconcile, _StopSignals, prepare_folder
+    from ..corpus.run import drive_shards
 
     book = manifest.ManifestLedger(out, header, version)
     with warnings.catch_warnings(record=True) as adopted:  # shards to redo: said once the workers run
@@ -198,51 +198,29 @@ def _run(spec, out, ranges, header, old, jobs, backend, workers, version, create
     pending = [i for i in range(len(ranges)) if i not in book.shards]
     result = CorpusResult(out, header["records_planned"], 0, len(ranges), 0, resumed_from=resumed)
     tasks = (LifeShardTask(str(out.resolve()), i, *ranges[i], spec) for i in pending)
-    stopped = begun = ended = False
-    harvest = None
-    with _StopSignals() as signals:
-        stack = ExitStack()
-        try:  # the workers first: until they run, nothing is written
-            map_tasks = stack.enter_context(workers(min(jobs, len(pending)) or 1, backend if pending else "loky"))
-        except BaseException:
-            remove_empty(created)
-            raise
-        for w in adopted:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        try:
-            with stack:
-                prepare_folder(out, book, old, bool(pending))
-                begun = True
-                harvest = getattr(map_tasks, "harvest", None)
-                from tqdm.auto import tqdm
 
-                done = header["records_planned"] - sum(ranges[i][1] - ranges[i][0] for i in pending)
-                with tqdm(total=header["records_planned"], initial=done, unit="life", desc=spec.name,
-                          disable=not (progress and pending), dynamic_ncols=True, file=sys.stderr) as bar:
-                    for res in map_tasks(tasks) if pending else ():
-                        book.add(res)
-                        if not res["published"]:
-                            stopped = True
-                            break
-                        result.shards_this_run += 1
-                        bar.update(res["record_stop"] - res["record_start"])
-                        book.write(complete=False)  # a shard is many seconds of work: listed at once
-                ended = True
-        except OSError as exc:  # a shard (in a worker) or the manifest (here) did not fit on the disk
-            if isinstance(exc, DiskFullError) or is_disk_full(exc):
-                raise DiskFullError(f"{out}: no space left on device after {len(book.shards)} of {len(ranges)} "
-                                    "shards; free space and rerun the same command with --resume") from None
-            raise
-        finally:
-            signals.hold()  # the workers are stopped: what they published is listed or removed, then the manifest
-            if begun:
-                result.shards_this_run += _reconcile(out, book, harvest)
-                result.complete = not stopped and len(book.shards) == len(ranges)
-                try:
-                    book.write(complete=result.complete)
-                except OSError as exc:
-                    if not is_disk_full(exc) or ended:
-                        raise
+    @contextmanager
+    def session(map_tasks):
+        from tqdm.auto import tqdm
+
+        done = header["records_planned"] - sum(ranges[i][1] - ranges[i][0] for i in pending)
+        with tqdm(total=header["records_planned"], initial=done, unit="life", desc=spec.name,
+                  disable=not (progress and pending), dynamic_ncols=True, file=sys.stderr) as bar:
+            def each(res):
+                if res["published"]:
+                    bar.update(res["record_stop"] - res["record_start"])
+
+            yield each
+
+    def disk_full() -> DiskFullError:
+        return DiskFullError(f"{out}: no space left on device after {len(book.shards)} of {len(ranges)} "
+                             "shards; free space and rerun the same command with --resume")
+
+    # a shard is many seconds of work: listed in the manifest at once (interval 0)
+    done = drive_shards(out, book, old, adopted, pending, tasks,
+                        lambda: workers(min(jobs, len(pending)) or 1, backend if pending else "loky"),
+                        created, session, disk_full, len(ranges))
+    result.shards_this_run, result.complete = done.shards_this_run, done.complete
     result.shards_done = len(book.shards)
     result.lives = book.n_records
     result.failed = tuple(book.failed)
