@@ -23,6 +23,10 @@ from .hashing import file_sha256
 
 MANIFEST = "manifest.json"
 FILE_TYPE = "faultgen-manifest"
+LIVES_FILE_TYPE = "faultgen-lives"
+"""The ``file_type`` of a file of simulated lives (:mod:`generator.life.trajectory` writes them), which a
+shard of a corpus of lives is: defined here, where a manifest's shards are counted, for the readers below
+``generator.life``."""
 MANIFEST_VERSION = 1
 SHARD_PATTERN = "shard-*.h5"
 HEADER_KEYS = ("name", "config_sha256", "config", "swept_keys", "fs_hz", "length", "records_planned",
@@ -383,13 +387,12 @@ def verify(folder: str | Path) -> list[str]:
 
 
 def _record_count(path: Path) -> int:
-    """A shard's records: its rows, or for a shard of simulated lives (``generator.life.trajectory``'s
-    ``FILE_TYPE``) its lives."""
+    """A shard's records: its rows, or for a shard of simulated lives its lives."""
     import h5py
     import numpy as np
 
     with h5py.File(path, "r") as f:
-        if f.attrs.get("file_type") == "faultgen-lives":
+        if f.attrs.get("file_type") == LIVES_FILE_TYPE:
             return int(np.unique(f["labels"]["trajectory"][()]).size)
         return int(f["label"].shape[0])
 

@@ -200,8 +200,6 @@ def _l10(c_n: float, exponent: float, speed_rpm: float, load_n: float) -> float:
 
 def training_inputs(paths: Sequence[str | Path], opts: RulOptions) -> dict:
     """The inputs and targets of every snapshot of the lives in ``paths`` (files of ``write_lives``)."""
-    import h5py
-
     from .corpus import data_files
     from .trajectory import FILE_TYPE, open_lives_h5
 

@@ -39,12 +39,13 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from ..errors import ConfigError
+from ..io.manifest import LIVES_FILE_TYPE
 from ..validation import Option, Table, refuse, unknown
 from . import degradation as dg
 from .runs import Run
 
 G0 = 9.80665
-FILE_TYPE = "faultgen-lives"
+FILE_TYPE = LIVES_FILE_TYPE
 STAGES = ("healthy", "spall", "severe", "failed")
 LIFE_KEYS = {"interval_s", "fault_type", "severe_spall_mm", "quantum_g", "clip_g", "max_snapshots", "conditions"}
 _OWNED_KEYS = ("fault.type", "fault.size_mm", "fault.depth_mm", "signal.noise_rms", "background.impact_rate_hz",
