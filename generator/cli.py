@@ -179,6 +179,10 @@ def main(argv: list[str] | None = None) -> int:
     from .io.hooks import hook
 
     standalone = argv is None  # the process ends when main returns (the faultgen command)
+    if standalone:
+        from .errors import ENDS_AFTER_A_STOP
+
+        ENDS_AFTER_A_STOP[0] = True
     try:
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)

@@ -26,6 +26,14 @@ class Terminated(KeyboardInterrupt):
     so that the same clean-up runs (``except KeyboardInterrupt`` catches it too)."""
 
 
+ENDS_AFTER_A_STOP = [False]
+"""True in the ``faultgen`` process (:func:`generator.cli.main` as the program): once a signal has stopped
+the work, the process only says so and exits, so the code that held the signals during its clean-up
+(:class:`generator.corpus.run._StopSignals`) ignores further ones from then on instead of handing them back
+to handlers that a repeated Ctrl-C would meet before the command line ignores them itself.  False in a
+library caller's process, whose handlers are given back as they were."""
+
+
 def one_line(exc: BaseException) -> str:
     """The one-line message of ``exc``.  An exception raised in a torch DataLoader worker comes back to the
     main process re-raised with the worker's whole traceback in its message ("Caught ConfigError in

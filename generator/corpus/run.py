@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
-from ..errors import ConfigError, DiskFullError
+from ..errors import ENDS_AFTER_A_STOP, ConfigError, DiskFullError
 from ..io import manifest
 from ..io.atomic import is_disk_full, remove_empty, temp_files
 from ..io.hooks import hook, hooked
@@ -87,13 +87,15 @@ class _StopSignals:
             os.kill(os.getpid(), signum)
 
     def __exit__(self, exc_type, exc, tb):
-        for signum, previous in self.previous.items():
-            signal.signal(signum, previous if previous is not None else signal.SIG_DFL)
-        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
-            _quiet_exit()
         held, self.held = self.held, None
-        if held is not None and exc_type is None:
+        stopped = (exc_type is not None and issubclass(exc_type, KeyboardInterrupt)) or (
+            held is not None and exc_type is None)
+        settle = stopped and ENDS_AFTER_A_STOP[0]  # the faultgen process: it only reports the stop and exits
+        for signum, previous in self.previous.items():
+            signal.signal(signum, signal.SIG_IGN if settle else previous if previous is not None else signal.SIG_DFL)
+        if stopped:
             _quiet_exit()
+        if held is not None and exc_type is None:
             self._deliver(held, None)
         return False
 
